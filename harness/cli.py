@@ -12,7 +12,7 @@ import numpy as np
 
 from mgsp_core.config import ConfigError, Design, default_design, load_design, save_design
 
-from harness import sweep_command
+from harness import convergence_command, sweep_command
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -109,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     cell_command.add_parser(sub)
     sweep_command.add_parser(sub)
+    convergence_command.add_parser(sub)
     return p
 
 

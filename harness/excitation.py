@@ -327,10 +327,11 @@ def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
     amplitude_kind : {'displacement', 'acceleration'}
         Meaning of `amplitude`; for 'acceleration' step ``k`` has displacement amplitude
         ``amplitude / (2 pi f_k)**2``.
-    settle_cycles : int
-        Cycles before the measure window (ramp included), >= `ramp_cycles`.
-    measure_cycles : int
-        Cycles in the measure window, >= 1.
+    settle_cycles : int or array_like of int, shape (n_steps,)
+        Cycles before the measure window (ramp included), >= `ramp_cycles`; one value for
+        every step or one per step.
+    measure_cycles : int or array_like of int, shape (n_steps,)
+        Cycles in the measure window, >= 1; one value or one per step.
     ramp_cycles : int
         Cycles of each taper ramp, >= 0.
 
@@ -342,11 +343,15 @@ def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
     _check_positive("dt", dt)
     _check_positive("amplitude", amplitude)
     _check_kind(amplitude_kind)
-    _check_step_cycles(settle_cycles, measure_cycles, ramp_cycles)
     if frequencies.ndim != 1 or not np.all(np.isfinite(frequencies) & (frequencies > 0)):
         raise ValueError(f"frequencies must be a 1-D array of finite values > 0 Hz, "
                          f"got {frequencies!r}")
     _check_below_nyquist("frequencies", frequencies.max(), dt)
+    settle_cycles = _per_step("settle_cycles", settle_cycles, frequencies.size)
+    measure_cycles = _per_step("measure_cycles", measure_cycles, frequencies.size)
+    for k in range(frequencies.size):
+        _check_step_cycles(settle_cycles[k], measure_cycles[k], ramp_cycles)
+    settle_cycles, measure_cycles = settle_cycles.astype(int), measure_cycles.astype(int)
 
     n_cycles = settle_cycles + measure_cycles + ramp_cycles
     durations = n_cycles / frequencies
@@ -367,8 +372,8 @@ def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
         x[seg], v[seg], a[seg] = _modulated_sine(
             omega * tau[seg], omega, 0.0, disp_amp * w, disp_amp * dw, disp_amp * d2w)
         freq[seg] = f
-        window = seg & (tau >= settle_cycles / f) & (
-            tau < (settle_cycles + measure_cycles) / f)
+        window = seg & (tau >= settle_cycles[k] / f) & (
+            tau < (settle_cycles[k] + measure_cycles[k]) / f)
         index = np.flatnonzero(window)
         slices[k] = index[0], index[-1] + 1
     return SteppedSine(Excitation(t, x, v, a, freq), frequencies, slices)
@@ -489,6 +494,16 @@ def _check_sweep(f_s, f_end, t_end, dt, amplitude, amplitude_kind, t_ramp, t_tai
         raise ValueError(f"t_ramp must be <= t_end / 2 = {t_end / 2.0!r} s, "
                          f"got {t_ramp!r} s")
     _check_non_negative("t_tail", t_tail)
+
+
+def _per_step(name, value, n_steps):
+    """One cycle count per step from an int or a sequence of ints (values checked later)."""
+    arr = np.atleast_1d(np.asarray(value, dtype=object))
+    if arr.ndim != 1 or arr.size not in (1, n_steps):
+        raise ValueError(f"{name} must be an integer or one integer per step ({n_steps}), got {value!r}")
+    if arr.size == 1:
+        arr = np.repeat(arr, n_steps)
+    return np.array([int(v) if isinstance(v, (int, np.integer)) else v for v in arr], dtype=object)
 
 
 def _check_step_cycles(settle_cycles, measure_cycles, ramp_cycles):

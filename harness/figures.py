@@ -60,8 +60,10 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "") -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    marker = "o" if data.frequency.size <= 100 else None  # stepped sines: show the steps
     for fill, mag in data.magnitude.items():
-        ax.semilogy(data.frequency, mag, lw=1.1, label="no particles" if fill == 0 else f"{100 * fill:g} % fill")
+        ax.semilogy(data.frequency, mag, lw=1.1, marker=marker, ms=3,
+                    label="no particles" if fill == 0 else f"{100 * fill:g} % fill")
     ax.set_xlabel("frequency [Hz]")
     unit = "rad/rad" if data.input.startswith("r") else "m/m"
     ax.set_ylabel(f"|{LABEL[data.output]}/{LABEL[data.input]}| [{unit}]")

@@ -20,6 +20,8 @@ import json
 import tomllib
 from dataclasses import dataclass, field
 
+import numpy as np
+
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 #: FMU parameters a sweep may set or grid over (name -> type)
 FMU_PARAMETERS = {
@@ -31,6 +33,17 @@ FMU_PARAMETERS = {
 #: the outputs the paper shows for an input: translations for a translation, rotations for a rotation
 PAPER_OUTPUTS = {"x": ("x", "y", "z"), "y": ("x", "y", "z"), "z": ("x", "y", "z"),
                  "rx": ("rx", "ry", "rz"), "ry": ("rx", "ry", "rz"), "rz": ("rx", "ry", "rz")}
+
+
+#: FRF estimators of a swept sine (see SweepSettings.estimator)
+ESTIMATORS = ("tfestimate", "full-record")
+#: excitations (see SweepSettings.excitation)
+EXCITATIONS = ("swept", "stepped")
+#: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
+PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
+                  55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
+#: C2 ramp of each step and the fewest settle and measure cycles of a step
+STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 
 
 class SettingsError(ValueError):
@@ -49,20 +62,39 @@ class SweepSettings:
         Fill fractions [-], each in [0, 0.95].
     inputs : tuple of str
         Base input axes (x, y, z, rx, ry, rz).
+    excitation : str
+        ``"swept"``: the paper's linear swept sine (Eq. 7) from `f_start` to `f_end` in
+        `sweep_duration_s`, then `tail_s` of ring-down, FRFs by `estimator`.
+        ``"stepped"``: a stepped sine at `frequencies_hz`, each step settled for `settle_s`
+        and measured over `measure_s` (each at least 3 whole cycles, 2-cycle C2 ramps),
+        FRF = ratio of the fundamentals (the steady-state response at the base amplitude,
+        the well-defined FRF of the amplitude-dependent particle damper).
     f_start, f_end : float
-        Sweep start and end frequency [Hz].
+        Sweep start and end frequency [Hz] (swept).
     sweep_duration_s : float
         Duration of the linear sweep [s].
     tail_s : float
         Zero-input ring-down after the sweep [s] (part of the analysed record).
+    frequencies_hz : tuple of float
+        Step frequencies [Hz] (stepped), each > 0 and below the Nyquist frequency.
+    settle_s, measure_s : float
+        Settle time before, and length of, each step's measure window [s] (stepped).
     ramp_s : float
         C2 taper at each end of the sweep [s].
     output_interval_s : float
         Communication step = output interval [s]; ``f_end < 1 / (2 output_interval_s)``.
     amplitude_m, amplitude_rad : float
         Base displacement amplitude of a translational [m] and a rotational [rad] input.
+    estimator : str
+        FRF estimator of a swept sine. ``"tfestimate"`` (default): Welch H1 with MATLAB's
+        defaults (Hamming window, `n_segments` segments, 50 % overlap), as the paper; on a
+        fast sweep it biases the peaks of lightly damped modes (measured on the linear
+        model: +17 % at zeta = 0.03 for 5-300 Hz in 4 s). ``"full-record"``: the ratio of
+        the whole record's spectra, rectangular window, zero-padded 4x; exact for a linear
+        system whose record starts at rest and rings down, whatever the sweep rate
+        (coherence identically 1).
     n_segments : int
-        Welch segments (8 = MATLAB tfestimate's default; 50 % overlap, Hamming window).
+        Welch segments of the ``tfestimate`` estimator (8 = MATLAB's default).
     parameters : dict
         FMU parameters held fixed in every case (see :data:`FMU_PARAMETERS`).
     grid : dict of str -> tuple
@@ -74,14 +106,19 @@ class SweepSettings:
     preset: str = "custom"
     fills: tuple = (0.0, 0.25, 0.5, 0.75, 0.93)
     inputs: tuple = ("x", "z", "rx", "rz")
+    excitation: str = "swept"
     f_start: float = 5.0
     f_end: float = 300.0
     sweep_duration_s: float = 4.0
     tail_s: float = 1.0
     ramp_s: float = 0.02
+    frequencies_hz: tuple = PAPER_STEPS_HZ
+    settle_s: float = 0.4
+    measure_s: float = 0.15
     output_interval_s: float = 2e-5
     amplitude_m: float = 1e-5
     amplitude_rad: float = 1e-4
+    estimator: str = "tfestimate"
     n_segments: int = 8
     parameters: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)
@@ -125,6 +162,23 @@ class SweepSettings:
             raise SettingsError(f"ramp_s = {self.ramp_s:g} s exceeds half the sweep duration")
         if not (isinstance(self.n_segments, int) and self.n_segments >= 1):
             raise SettingsError(f"n_segments = {self.n_segments!r}: must be an integer >= 1")
+        if self.excitation not in EXCITATIONS:
+            raise SettingsError(f"excitation = {self.excitation!r}: choose from {', '.join(EXCITATIONS)}")
+        steps = tuple(float(f) for f in _as_tuple(self.frequencies_hz))
+        if not steps:
+            raise SettingsError("frequencies_hz: give at least one step frequency")
+        for f in steps:
+            if not (0 < f < nyquist):
+                raise SettingsError(f"step frequency {f:g} Hz is outside (0, {nyquist:g}) Hz, the "
+                                    f"Nyquist frequency of the output interval {self.output_interval_s:g} s")
+        if len(set(steps)) != len(steps):
+            raise SettingsError("frequencies_hz must not repeat a value")
+        for name in ("settle_s", "measure_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0 < v < float("inf")):
+                raise SettingsError(f"{name} = {v!r}: must be a finite number > 0 s")
+        if self.estimator not in ESTIMATORS:
+            raise SettingsError(f"estimator = {self.estimator!r}: choose from {', '.join(ESTIMATORS)}")
         if not (isinstance(self.jobs, int) and self.jobs >= 1):
             raise SettingsError(f"jobs = {self.jobs!r}: must be an integer >= 1")
         params = {k: _coerce(k, v) for k, v in dict(self.parameters).items()}
@@ -138,17 +192,71 @@ class SweepSettings:
             if k in params:
                 raise SettingsError(f"{k} is both a fixed parameter and a grid dimension")
             grid[k] = vals
-        return dataclasses.replace(self, fills=fills, inputs=inputs, parameters=params, grid=grid)
+        return dataclasses.replace(self, fills=fills, inputs=inputs, frequencies_hz=steps,
+                                   parameters=params, grid=grid)
 
     # ------------------------------------------------------------ derived
     @property
     def record_duration_s(self) -> float:
-        """Sweep plus tail [s]."""
-        return self.sweep_duration_s + self.tail_s
+        """Simulated time of one case [s]: sweep plus tail, or all steps."""
+        if self.excitation == "swept":
+            return self.sweep_duration_s + self.tail_s
+        return float(self.stepped(1.0).excitation.time[-1])
+
+    @property
+    def band_hz(self) -> tuple:
+        """Lowest and highest excited frequency [Hz]."""
+        if self.excitation == "swept":
+            return self.f_start, self.f_end
+        return min(self.frequencies_hz), max(self.frequencies_hz)
+
+    def step_cycles(self) -> tuple:
+        """Settle and measure cycles of each step (``settle_s``, ``measure_s`` rounded up)."""
+        f = np.asarray(self.frequencies_hz, dtype=float)
+        settle = np.maximum(np.ceil(self.settle_s * f).astype(int), STEP_MIN_CYCLES)
+        measure = np.maximum(np.ceil(self.measure_s * f).astype(int), STEP_MIN_CYCLES)
+        return settle, measure
+
+    def stepped(self, amplitude: float):
+        """The stepped sine of these settings (:class:`harness.excitation.SteppedSine`)."""
+        from .excitation import stepped_sine
+
+        settle, measure = self.step_cycles()
+        return stepped_sine(self.frequencies_hz, self.output_interval_s, amplitude, settle_cycles=settle,
+                            measure_cycles=measure, ramp_cycles=STEP_RAMP_CYCLES)
+
+    def excitation_label(self) -> str:
+        """One line describing the excitation."""
+        amp = f"amplitude {self.amplitude_m:g} m / {self.amplitude_rad:g} rad"
+        if self.excitation == "swept":
+            return (f"linear swept sine {self.f_start:g}-{self.f_end:g} Hz in {self.sweep_duration_s:g} s "
+                    f"(paper Eq. 7), C2 taper {self.ramp_s:g} s, tail {self.tail_s:g} s, {amp}, "
+                    f"communication step {self.output_interval_s:g} s")
+        return (f"stepped sine, {len(self.frequencies_hz)} steps {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
+                f"each settled {self.settle_s:g} s and measured {self.measure_s:g} s (>= {STEP_MIN_CYCLES} "
+                f"cycles each, {STEP_RAMP_CYCLES}-cycle C2 ramps), {amp}, communication step "
+                f"{self.output_interval_s:g} s")
 
     def amplitude(self, axis: str) -> float:
         """Base displacement amplitude for an input axis [m or rad]."""
         return self.amplitude_rad if axis.startswith("r") else self.amplitude_m
+
+    def frf_settings(self, n_samples: int):
+        """The :class:`harness.frf.WelchSettings` of this estimator for a record of `n_samples`."""
+        from .frf import WelchSettings
+
+        if self.estimator == "tfestimate":
+            return WelchSettings(n_segments=self.n_segments)
+        return WelchSettings(window="boxcar", n_segments=1, nfft=1 << int(np.ceil(np.log2(4 * n_samples))))
+
+    def estimator_label(self) -> str:
+        """One line saying how the FRFs were estimated."""
+        if self.excitation == "stepped":
+            return "ratio of the fundamentals (least squares at the step frequency) in each step's measure window"
+        if self.estimator == "tfestimate":
+            return (f"H1, Welch (Hamming, {self.n_segments} segments, 50 % overlap, MATLAB tfestimate "
+                    f"defaults)")
+        return "H1 over the full record (one segment, rectangular window, zero-padded 4x)"
 
     def excitation_key(self) -> dict:
         """The settings that determine one case's result besides its own coordinates."""
@@ -166,6 +274,7 @@ class SweepSettings:
         """Plain dict (for results' attributes and the settings file written beside them)."""
         d = dataclasses.asdict(self)
         d["fills"], d["inputs"] = list(self.fills), list(self.inputs)
+        d["frequencies_hz"] = list(self.frequencies_hz)
         d["grid"] = {k: list(v) for k, v in self.grid.items()}
         return d
 
@@ -203,11 +312,19 @@ def _coerce(name, value):
 #: 0.6 Hz: the undamped peak (zeta = 1/600, about 300) is still smeared to a fraction of it.
 QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s=6.0, tail_s=1.0,
                       ramp_s=0.02, output_interval_s=1e-4, amplitude_m=1e-4, amplitude_rad=1e-3,
+                      estimator="tfestimate",
                       parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
 
-#: the paper preset: converged fidelity (see docs/harness.md for the convergence study)
-PAPER = SweepSettings(preset="paper", sweep_duration_s=4.0, tail_s=1.0, ramp_s=0.02,
-                      parameters={"representative_cells": 19, "particle_youngs_modulus": 2e9})
+#: the paper preset: the steady-state transmissibility at the quick preset's base amplitude,
+#: by a stepped sine over the paper's 5-300 Hz (every 0.5 Hz over the suspension modes), each
+#: step settled 0.4 s and measured 0.15 s; converged in the settings a convergence study varies
+#: (see docs/harness.md): 7 representative cells, the particle modulus softened to 6e7 Pa.
+#: A swept sine's H1 is not converged at affordable sweep rates for the particle damper
+#: (its peaks fall as the sweep slows; docs/harness.md gives the measurements).
+PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
+                      settle_s=0.4, measure_s=0.15, output_interval_s=2e-5, amplitude_m=1e-4,
+                      amplitude_rad=1e-3,
+                      parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

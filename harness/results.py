@@ -82,12 +82,9 @@ def assemble(results: dict, settings: SweepSettings):
     ds["fill"].attrs.update(units="1", long_name="fill fraction")
     ds.attrs.update(
         title="MGSP particle-damped isolator: base-to-payload transmissibility",
-        estimator=f"H1, Welch (Hamming, {settings.n_segments} segments, 50 % overlap, MATLAB tfestimate "
-                  f"defaults), nperseg {int(first['nperseg'])}, nfft {int(first['nfft'])}",
-        excitation=f"linear swept sine {settings.f_start:g}-{settings.f_end:g} Hz in "
-                   f"{settings.sweep_duration_s:g} s (paper Eq. 7), C2 taper {settings.ramp_s:g} s, "
-                   f"tail {settings.tail_s:g} s, amplitude {settings.amplitude_m:g} m / "
-                   f"{settings.amplitude_rad:g} rad, communication step {settings.output_interval_s:g} s",
+        estimator=settings.estimator_label() + (
+            f", nperseg {int(first['nperseg'])}, nfft {int(first['nfft'])}" if settings.excitation == "swept" else ""),
+        excitation=settings.excitation_label(),
         rotational_input="pure rotation of the base about its centre, the other five base DOFs "
                          "held at 0 (the paper left the base's Z translation free for thetaX)",
         settings=json.dumps(settings.to_dict(), sort_keys=True))

@@ -115,19 +115,25 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
     Returns
     -------
     dict
-        ``frequency`` (n_f,) [Hz] (bins in [f_start, f_end]); ``H`` (6, n_f) complex, payload
-        CM displacement [m or rad] over base displacement [m or rad] for the outputs
-        x, y, z, rx, ry, rz; ``coherence`` (6, n_f) [-]; ``dissipated_energy_j``,
+        ``frequency`` (n_f,) [Hz] (swept: the bins in [f_start, f_end]; stepped: the step
+        frequencies); ``H`` (6, n_f) complex, payload CM displacement [m or rad] over base
+        displacement [m or rad] for the outputs x, y, z, rx, ry, rz; ``coherence`` (6, n_f)
+        [-] (nan for a stepped sine); ``dissipated_energy_j``,
         ``max_kinetic_energy_j`` [J]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid.
     """
     from .excitation import linear_sweep
-    from .frf import WelchSettings, transmissibility
+    from .frf import stepped_sine_frf, transmissibility
     from .master import base_motion_input
 
     s = settings
     h = s.output_interval_s
-    ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, s.amplitude(case.input),
-                      t_ramp=s.ramp_s, t_tail=s.tail_s)
+    amplitude = s.amplitude(case.input)
+    if s.excitation == "swept":
+        ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, amplitude, t_ramp=s.ramp_s,
+                          t_tail=s.tail_s)
+    else:
+        steps = s.stepped(amplitude)
+        ex = steps.excitation
     t0 = time.perf_counter()
     rec = _master(cache_dir, fmu_path).run(base_motion_input(case.input, ex), RECORDED, h,
                                  case.parameters(s), stop_time=float(ex.time[-1]))
@@ -136,14 +142,23 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         raise RuntimeError(f"case {case.name()}: the FMU stopped at t = {rec.time[-1]:.6g} s of "
                            f"{ex.time[-1]:.6g} s")
     y = np.vstack([rec.outputs[f"payload_{a}"][:n] for a in AXES])
-    est = transmissibility(ex.displacement[:n], y, h, settings=WelchSettings(n_segments=s.n_segments))
-    band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
+    if s.excitation == "swept":
+        est = transmissibility(ex.displacement[:n], y, h, settings=s.frf_settings(n))
+        band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
+        freq, H, coherence = est.frequency[band], est.H[:, band], est.coherence[:, band]
+        nperseg, nfft = est.settings.nperseg, est.settings.nfft
+    else:
+        est = stepped_sine_frf(ex.time[:n], ex.displacement[:n], y, steps.step_frequency,
+                               steps.measure_slices)
+        freq, H = est.frequency, est.H
+        coherence = np.full(H.shape, np.nan)  # not defined for one window per step
+        nperseg = nfft = 0
     return {
-        "frequency": est.frequency[band], "H": est.H[:, band], "coherence": est.coherence[:, band],
+        "frequency": freq, "H": H, "coherence": coherence,
         "dissipated_energy_j": float(rec.outputs["particle_dissipated_energy"][n - 1]),
         "max_kinetic_energy_j": float(np.max(rec.outputs["particle_kinetic_energy"][:n])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": float(rec.time[n - 1]),
-        "nperseg": est.settings.nperseg, "nfft": est.settings.nfft, "host": os.getpid(),
+        "nperseg": nperseg, "nfft": nfft, "host": os.getpid(),
     }
 
 

@@ -12,10 +12,10 @@ import sys
 import time
 from pathlib import Path
 
-from .presets import AXES, FMU_PARAMETERS, PRESETS, SettingsError, apply_overrides, load_toml, \
+from .presets import AXES, ESTIMATORS, EXCITATIONS, FMU_PARAMETERS, PRESETS, SettingsError, apply_overrides, load_toml, \
     parse_assignment, preset
 
-__all__ = ["add_parser", "run", "settings_from_args"]
+__all__ = ["add_parser", "add_settings_arguments", "run", "settings_from_args"]
 
 
 def _floats(text):
@@ -29,33 +29,46 @@ def _axes(text):
     return tuple(v.strip().lower() for v in text.split(",") if v.strip())
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``sweep`` on an argparse subparsers object."""
-    p = subparsers.add_parser(
-        "sweep", help="fill-fraction sweep through the FMU: the paper's FRFs, figures and table",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_settings_arguments(p) -> None:
+    """The options that make SweepSettings (shared by ``sweep`` and ``convergence``)."""
     p.add_argument("--preset", default="quick", choices=sorted(PRESETS),
-                   help="starting settings (default quick: < 10 min on 2 cores; paper: converged)")
+                   help="starting settings (default quick: < 10 min on 2 cores; paper: converged, stepped sine)")
     p.add_argument("--config", metavar="TOML", help="settings file (field names as in docs/harness.md)")
-    p.add_argument("--out", default="results", help="results directory (default results/)")
     p.add_argument("--fills", type=_floats, help="fill fractions, comma-separated, each in 0-0.95")
     p.add_argument("--inputs", type=_axes, help=f"input axes, comma-separated, from {','.join(AXES)}")
+    p.add_argument("--excitation", choices=EXCITATIONS,
+                   help="swept (the paper's Eq. 7 swept sine) or stepped (steady-state stepped sine)")
+    p.add_argument("--frequencies", type=_floats, dest="frequencies_hz",
+                   help="step frequencies [Hz], comma-separated (stepped)")
+    p.add_argument("--settle", type=float, dest="settle_s", help="settle time of each step [s] (stepped)")
+    p.add_argument("--measure", type=float, dest="measure_s", help="measure window of each step [s] (stepped)")
     p.add_argument("--f-start", type=float, help="sweep start frequency [Hz]")
     p.add_argument("--f-end", type=float, help="sweep end frequency [Hz] (below Nyquist of --output-interval)")
     p.add_argument("--duration", type=float, dest="sweep_duration_s", help="sweep duration [s]")
     p.add_argument("--tail", type=float, dest="tail_s", help="ring-down tail [s]")
     p.add_argument("--output-interval", type=float, dest="output_interval_s",
                    help="communication step = output interval [s]")
-    p.add_argument("--segments", type=int, dest="n_segments", help="Welch segments (8 = tfestimate)")
+    p.add_argument("--estimator", choices=ESTIMATORS,
+                   help="FRF estimator (default full-record; tfestimate = Welch H1, MATLAB defaults)")
+    p.add_argument("--segments", type=int, dest="n_segments", help="Welch segments of tfestimate (default 8)")
     p.add_argument("--jobs", type=int, help="local worker processes (default 2)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="any setting or FMU parameter, e.g. representative_cells=38 (repeatable)")
-    p.add_argument("--grid", action="append", default=[], metavar="PARAM=V1,V2",
-                   help=f"sweep a further FMU parameter ({', '.join(FMU_PARAMETERS)}) (repeatable)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the cases on this dask.distributed scheduler (e.g. tcp://host:8786)")
     p.add_argument("--cache", metavar="DIR", help="FMU cache directory (default ~/.cache/mgsp)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``sweep`` on an argparse subparsers object."""
+    p = subparsers.add_parser(
+        "sweep", help="fill-fraction sweep through the FMU: the paper's FRFs, figures and table",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_settings_arguments(p)
+    p.add_argument("--out", default="results", help="results directory (default results/)")
+    p.add_argument("--grid", action="append", default=[], metavar="PARAM=V1,V2",
+                   help=f"sweep a further FMU parameter ({', '.join(FMU_PARAMETERS)}) (repeatable)")
     p.add_argument("--dry-run", action="store_true", help="print the settings and cases, run nothing")
     p.set_defaults(func=run)
     return p
@@ -67,8 +80,8 @@ def settings_from_args(args):
     if args.config:
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
-    for name in ("fills", "inputs", "f_start", "f_end", "sweep_duration_s", "tail_s",
-                 "output_interval_s", "n_segments", "jobs"):
+    for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s", "f_start", "f_end", "sweep_duration_s", "tail_s",
+                 "output_interval_s", "estimator", "n_segments", "jobs"):
         v = getattr(args, name, None)
         if v is not None:
             direct[name] = v
@@ -76,7 +89,7 @@ def settings_from_args(args):
         k, v = parse_assignment(text)
         direct[k] = v
     grid = {}
-    for text in args.grid:
+    for text in getattr(args, "grid", []):
         k, v = parse_assignment(text)
         grid[k] = v if isinstance(v, list) else (v if not isinstance(v, str) else v.split(","))
     if grid:

@@ -279,3 +279,17 @@ def test_stepped_sine_validation_messages(kwargs, pattern):
     args = {**dict(frequencies=[10.0], dt=1e-4, amplitude=1.0), **kwargs}
     with pytest.raises(ValueError, match=pattern):
         ex.stepped_sine(**args)
+
+
+def test_stepped_sine_per_step_cycles():
+    """Cycle counts given per step: each step's measure window starts after its own settle
+    cycles and holds its own measure cycles."""
+    dt, freqs = 1e-4, np.array([10.0, 50.0])
+    s = ex.stepped_sine(freqs, dt, 1e-3, settle_cycles=[4, 20], measure_cycles=[2, 10], ramp_cycles=1)
+    for k, (f, settle, measure) in enumerate(zip(freqs, (4, 20), (2, 10))):
+        start, stop = s.measure_slices[k]
+        t_step = s.excitation.time[s.excitation.frequency == f][0]
+        assert abs(s.excitation.time[start] - t_step - settle / f) <= dt
+        assert abs((stop - start) * dt - measure / f) <= 1.5 * dt
+    with pytest.raises(ValueError, match="one integer per step"):
+        ex.stepped_sine(freqs, dt, 1e-3, settle_cycles=[4, 5, 6])

@@ -354,3 +354,28 @@ def test_modal_parameters_rejects_guess_outside_band():
 def test_find_frf_peaks_rejects_mismatched_shapes():
     with pytest.raises(ValueError, match=r"H must have the shape \(n_f,\) of frequency"):
         frf.find_frf_peaks(np.arange(10.0), np.ones((2, 10)))
+
+
+@pytest.mark.parametrize("zeta", [0.015, 0.03])
+def test_full_record_estimator_gives_the_peak_of_a_swept_sdof(zeta):
+    """A 30 Hz SDOF base-excitation transmissibility under the paper's 5-300 Hz sweep in 4 s
+    with a ring-down tail: the sweep settings' full-record estimate matches the analytic
+    peak within 0.5 % (and the whole curve in 20-40 Hz within 1 %); MATLAB's tfestimate
+    defaults bias it by more than 3 % (the reason the presets use the full record)."""
+    from harness.presets import SweepSettings
+
+    wn, h = 2 * np.pi * 30.0, 5e-5
+    sdof = signal.lti([2 * zeta * wn, wn ** 2], [1.0, 2 * zeta * wn, wn ** 2])
+    sweep = ex.linear_sweep(5.0, 300.0, 4.0, h, 1e-4, t_ramp=0.02, t_tail=4.0 / (zeta * wn))
+    _, y, _ = signal.lsim(sdof, sweep.displacement, sweep.time, interp=True)
+    peaks = {}
+    for name in ("full-record", "tfestimate"):
+        s = SweepSettings(estimator=name).validated()
+        est = frf.estimate_frf(sweep.displacement, y, h, s.frf_settings(sweep.time.size))
+        band = (est.frequency > 20.0) & (est.frequency < 40.0)
+        exact = sdof.freqresp(2 * np.pi * est.frequency[band])[1]
+        peaks[name] = np.abs(est.H[band]).max() / np.abs(exact).max()
+        if name == "full-record":
+            assert_close(np.abs(est.H[band] / exact), 1.0, atol=0.01, quantity="full-record |H|")
+    assert abs(peaks["full-record"] - 1.0) < 0.005, peaks
+    assert abs(peaks["tfestimate"] - 1.0) > 0.03, peaks

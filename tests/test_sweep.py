@@ -9,7 +9,7 @@ import pytest
 
 from harness.cli import main
 from harness.excitation import linear_sweep
-from harness.frf import WelchSettings, estimate_frf
+from harness.frf import estimate_frf
 from harness.presets import (PAPER, QUICK, SettingsError, SweepSettings, apply_overrides,
                              load_toml, parse_assignment)
 from harness.results import assemble
@@ -52,11 +52,18 @@ def test_presets_are_valid_and_paper_grid():
         v = s.validated()
         assert v.fills == (0.0, 0.25, 0.5, 0.75, 0.93)
         assert v.inputs == ("x", "z", "rx", "rz")
-        assert 5.0 <= v.f_start < 30.0 < v.f_end <= 300.0, "the band holds the suspension modes"
-        assert v.f_end * v.output_interval_s <= 6e-3, "communication step too coarse for 0.5 %"
+        lo, hi = v.band_hz
+        assert 5.0 <= lo < 30.0 < hi <= 300.0, "the band holds the suspension modes"
+        assert hi * v.output_interval_s <= 6e-3, "communication step too coarse for 0.5 %"
         assert len(cases(v)) == 20
     assert QUICK.digest() != PAPER.digest()
-    assert PAPER.f_start == 5.0 and PAPER.f_end == 300.0, "the paper's band"
+    assert PAPER.band_hz == (5.0, 300.0), "the paper's band"
+    assert PAPER.excitation == "stepped" and QUICK.excitation == "swept"
+    steps = np.array(PAPER.frequencies_hz)
+    assert np.diff(steps[(steps >= 25) & (steps <= 31.5)]).max() <= 0.5, "0.5 Hz over the modes"
+    settle, measure = PAPER.step_cycles()
+    assert (settle >= 3).all() and (measure >= 3).all()
+    assert np.all(settle >= np.floor(PAPER.settle_s * steps)), "settle time rounded up to cycles"
 
 
 def test_overrides_toml_then_command_line(tmp_path, capsys):
@@ -96,16 +103,18 @@ def tiny_reference(tmp_path_factory, cache):
 
 
 @pytest.mark.fmu
-def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design):
-    """FRFs of the sweep at zero fill against H1 of the python-control reference's response to
-    the same input (zeta = 0.02 to keep the ring-down short; tfestimate defaults), within 1 %
-    wherever the reference's coherence exceeds 0.99."""
+@pytest.mark.parametrize("estimator", ["full-record", "tfestimate"])
+def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design, estimator):
+    """FRFs of the sweep at zero fill against the same estimator applied to the python-control
+    reference's response to the same input (zeta = 0.02 to keep the ring-down short), within
+    1 % wherever the reference's coherence exceeds 0.99 (everywhere for the full record)."""
     from mgsp_core.linear import displacement_system
     from mgsp_core.modal import reduced_model
 
     s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rx"), sweep_duration_s=3.0, tail_s=1.0,
                       ramp_s=0.05, amplitude_m=1e-4, amplitude_rad=1e-3,
-                      parameters={"structural_damping_ratio": 0.02}, jobs=1).validated()
+                      parameters={"structural_damping_ratio": 0.02}, estimator=estimator,
+                      jobs=1).validated()
     ds = assemble(run_sweep(s, tmp_path, cache_dir=cache, progress=False), s)
     rm = reduced_model(dataclasses.replace(
         design, structure=dataclasses.replace(design.structure, damping_ratio=0.02)))
@@ -118,7 +127,8 @@ def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design):
         y = control.forced_response(sys, ex.time, u).outputs
         outs = ("x", "y", "z") if axis in ("x", "z") else ("rx", "ry", "rz")
         for o in outs:
-            ref = estimate_frf(ex.displacement, y[AXES.index(o)], s.output_interval_s, WelchSettings())
+            ref = estimate_frf(ex.displacement, y[AXES.index(o)], s.output_interval_s,
+                               s.frf_settings(ex.time.size))
             band = (ref.frequency >= s.f_start) & (ref.frequency <= s.f_end)
             h_ref, coh = ref.H[band], ref.coherence[band]
             np.testing.assert_array_equal(ref.frequency[band], ds["frequency"].values)
@@ -184,3 +194,30 @@ def _assert_same(a, b):
     sa, sb = json.loads(a.attrs["settings"]), json.loads(b.attrs["settings"])
     sa.pop("jobs"), sb.pop("jobs")
     assert sa == sb
+
+
+@pytest.mark.fmu
+def test_stepped_zero_fill_equals_linear_steady_state(tmp_path, cache, design):
+    """A stepped sine through the FMU at zero fill: the fundamentals' ratio is the linear
+    model's steady-state transmissibility (amplitude within 0.5 %, phase within 0.5 deg)
+    below, at and above the suspension modes (zeta = 0.05 so that 1 s settles them)."""
+    from mgsp_core.linear import transmissibility
+    from mgsp_core.modal import reduced_model
+
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rz"), excitation="stepped",
+                      frequencies_hz=(10.0, 30.4, 90.0), settle_s=1.0, measure_s=0.1,
+                      output_interval_s=2e-5, amplitude_m=1e-4, amplitude_rad=1e-3,
+                      parameters={"structural_damping_ratio": 0.05}, jobs=1).validated()
+    ds = assemble(run_sweep(s, tmp_path, cache_dir=cache, progress=False), s)
+    np.testing.assert_array_equal(ds["frequency"].values, s.frequencies_hz)
+    assert np.isnan(ds["coherence"].values).all(), "no coherence for one window per step"
+    rm = reduced_model(dataclasses.replace(
+        design, structure=dataclasses.replace(design.structure, damping_ratio=0.05)))
+    ref = transmissibility(rm, np.asarray(s.frequencies_hz))
+    for axis in s.inputs:
+        h = ds["H"].sel(fill=0.0, input=axis, output=axis).values
+        r = ref[AXES.index(axis), AXES.index(axis)]
+        np.testing.assert_allclose(np.abs(h / r), 1.0, atol=5e-3, err_msg=f"|{axis}/{axis}|")
+        np.testing.assert_allclose(np.degrees(np.angle(h / r)), 0.0, atol=0.5,
+                                   err_msg=f"phase {axis}/{axis} [deg]")
+    assert "stepped sine, 3 steps 10-90 Hz" in ds.attrs["excitation"]

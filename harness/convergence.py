@@ -1,0 +1,166 @@
+"""Convergence study of a sweep preset: each fidelity setting changed on its own.
+
+Starting from a preset (normally ``paper``), :data:`VARIANTS` change one setting each:
+the representative cells doubled, the DEM time step halved, the particle modulus halved
+and doubled, the duration doubled (a swept sine's sweep; a stepped sine's settle and measure
+times). Every variant is a full :func:`harness.sweep.run_sweep`
+of the same fills and inputs in its own results directory (``out/<variant>/``, resumable
+like any sweep). The measure is the peak amplification (largest ``|H|`` in the band) of
+each direct pair (payload axis = input axis), compared with the base run:
+``peak_variant / peak_base - 1``. Cross-axis pairs are not judged: in the symmetric,
+isotropic design they are below 1 and set by round-off and particle noise, not by the
+fidelity settings.
+
+* :func:`variant_settings` -- the settings of every variant;
+* :func:`run_convergence` -- run them and return the peaks as an xarray Dataset;
+* :func:`convergence_table` -- Markdown: base peaks, each variant's relative change, the verdict.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .presets import SweepSettings, apply_overrides
+
+__all__ = ["VARIANTS", "auto_dem_time_step", "convergence_table", "run_convergence",
+           "variant_settings"]
+
+#: variant name -> what it changes
+VARIANTS = {
+    "cells_x2": "representative cells doubled",
+    "dem_dt_half": "DEM time step halved",
+    "modulus_half": "particle Young's modulus halved",
+    "modulus_x2": "particle Young's modulus doubled",
+    "duration_x2": "duration doubled (swept: the sweep, tail unchanged; stepped: settle and measure)",
+}
+
+
+def _design_with(parameters: dict):
+    """The default (or ``config_file``) design with the sweep's FMU parameters applied."""
+    from fmu_src.mgsp_isolator_fmu import PARAMETERS
+    from mgsp_core.config import default_design, load_design
+
+    d = load_design(parameters["config_file"]) if parameters.get("config_file") else default_design()
+    for name, value in parameters.items():
+        if name in PARAMETERS:
+            section, fld = PARAMETERS[name]
+            d = dataclasses.replace(d, **{section: dataclasses.replace(getattr(d, section), **{fld: value})})
+    return d
+
+
+def auto_dem_time_step(parameters: dict) -> float:
+    """The DEM time step [s] the FMU uses with these parameters (set or automatic)."""
+    from mgsp_core.dem import choose_time_step
+
+    return choose_time_step(_design_with(parameters).particles).time_step_s
+
+
+def variant_settings(base: SweepSettings) -> dict:
+    """``{"base": base, variant: settings}`` for every variant of :data:`VARIANTS`."""
+    from mgsp_core.config import default_design
+
+    p = dict(base.parameters)
+    particles = _design_with(p).particles
+    cells = int(p.get("representative_cells", default_design().particles.representative_cells))
+    modulus = float(p.get("particle_youngs_modulus", particles.youngs_modulus_pa))
+    out = {"base": base}
+    out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * cells})
+    out["dem_dt_half"] = apply_overrides(base, {"dem_time_step": 0.5 * auto_dem_time_step(p)})
+    # an explicitly set DEM step is kept; an automatic one follows the modulus
+    out["modulus_half"] = apply_overrides(base, {"particle_youngs_modulus": 0.5 * modulus})
+    out["modulus_x2"] = apply_overrides(base, {"particle_youngs_modulus": 2.0 * modulus})
+    if base.excitation == "swept":
+        out["duration_x2"] = apply_overrides(base, {"sweep_duration_s": 2.0 * base.sweep_duration_s})
+    else:
+        out["duration_x2"] = apply_overrides(base, {"settle_s": 2.0 * base.settle_s,
+                                                    "measure_s": 2.0 * base.measure_s})
+    return {k: dataclasses.replace(v, preset=f"{base.preset}/{k}" if k != "base" else base.preset)
+            .validated() for k, v in out.items()}
+
+
+def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=None, cache_dir=None,
+                    progress=True):
+    """Run the base and each variant; return their direct-pair peaks.
+
+    Parameters
+    ----------
+    base : SweepSettings
+        Validated settings of the run under study (its fills and inputs are the cases).
+    out_dir : path
+        One results directory per variant below it (resumable).
+    variants : sequence of str, optional
+        Subset of :data:`VARIANTS` (default all).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``peak`` and ``peak_frequency_hz`` (dims ``variant, fill, input``), ``wall_time_s``
+        (sum of the variant's case times) and the settings of each variant in ``attrs``.
+    """
+    import xarray as xr
+
+    from .results import assemble, peak_amplification
+    from .sweep import run_sweep
+
+    names = ["base"] + list(variants if variants is not None else VARIANTS)
+    for n in names[1:]:
+        if n not in VARIANTS:
+            raise ValueError(f"unknown variant {n!r}: choose from {', '.join(VARIANTS)}")
+    all_settings = variant_settings(base)
+    out_dir = Path(out_dir)
+    peaks, freqs, walls, elapsed = [], [], [], []
+    for n in names:
+        s = all_settings[n]
+        t0 = time.perf_counter()
+        ds = assemble(run_sweep(s, out_dir / n, scheduler=scheduler, cache_dir=cache_dir,
+                                progress=progress), s)
+        elapsed.append(time.perf_counter() - t0)
+        pk, fpk = peak_amplification(ds)
+        peaks.append(np.array([[float(pk.sel(fill=f, input=i, output=i)) for i in s.inputs]
+                               for f in s.fills]))
+        freqs.append(np.array([[float(fpk.sel(fill=f, input=i, output=i)) for i in s.inputs]
+                               for f in s.fills]))
+        walls.append(float(ds["wall_time_s"].sum()))
+    res = xr.Dataset(
+        {"peak": (("variant", "fill", "input"), np.array(peaks), {"units": "1",
+                  "long_name": "peak amplification of the direct pair"}),
+         "peak_frequency_hz": (("variant", "fill", "input"), np.array(freqs), {"units": "Hz"}),
+         "wall_time_s": (("variant",), np.array(walls), {"long_name": "sum of case wall times"}),
+         "elapsed_s": (("variant",), np.array(elapsed), {"long_name": "wall time of the run"})},
+        coords={"variant": names, "fill": list(base.fills), "input": list(base.inputs)})
+    res.attrs["settings"] = json.dumps({n: all_settings[n].to_dict() for n in names}, sort_keys=True)
+    return res
+
+
+def convergence_table(res, bound: float = 0.05) -> str:
+    """Markdown: base peaks and each variant's relative change; changes above `bound` marked."""
+    from .results import LABEL
+
+    names = [str(v) for v in res["variant"].values]
+    head = ["fill", "pair", "base peak"] + [VARIANTS[n] for n in names[1:]]
+    rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    worst = 0.0
+    for f in res["fill"].values:
+        for i in res["input"].values:
+            b = float(res["peak"].sel(variant="base", fill=f, input=i))
+            fb = float(res["peak_frequency_hz"].sel(variant="base", fill=f, input=i))
+            cells = []
+            for n in names[1:]:
+                rel = float(res["peak"].sel(variant=n, fill=f, input=i)) / b - 1.0
+                worst = max(worst, abs(rel)) if float(f) > 0 else worst
+                cells.append(f"{100 * rel:+.1f} %" + (" **>**" if abs(rel) >= bound else ""))
+            rows.append(f"| {100 * float(f):g} % | {LABEL[i]}/{LABEL[i]} | {b:.3g} @ {fb:.1f} Hz | "
+                        + " | ".join(cells) + " |")
+    rows.append("")
+    rows.append("Wall time (sum of case times) per run: " + ", ".join(
+        f"{n} {float(res['wall_time_s'].sel(variant=n)):.0f} s" for n in names) + ".")
+    verdict = "met" if worst < bound else "NOT met"
+    rows.append(f"Largest change with particles: {100 * worst:.1f} % (criterion < {100 * bound:g} %: "
+                f"{verdict}). Zero-fill peaks, if listed, are estimator-limited (zeta = 1/600) and "
+                f"not judged; the linear reference gives them exactly.")
+    return "\n".join(rows)

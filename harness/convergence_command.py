@@ -1,0 +1,63 @@
+"""The ``mgsp convergence`` subcommand: is a preset converged?
+
+Runs the preset (default ``paper``) and each one-at-a-time fidelity change of
+:data:`harness.convergence.VARIANTS` on the chosen fills and inputs, each into
+``OUT/<variant>/`` (resumable like any sweep), and writes ``OUT/convergence.md`` (the
+table) and ``OUT/convergence.nc`` (the peaks). Criterion: every direct-pair peak with
+particles changes by less than ``--bound`` (default 5 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .presets import SettingsError
+from .sweep_command import add_settings_arguments, settings_from_args
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``convergence`` on an argparse subparsers object."""
+    from .convergence import VARIANTS
+
+    p = subparsers.add_parser("convergence", help="one-at-a-time fidelity changes of a preset: "
+                              "do the peak amplifications move?", description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_settings_arguments(p)
+    p.set_defaults(preset="paper")
+    p.add_argument("--variants", default=",".join(VARIANTS),
+                   help=f"comma-separated subset of {','.join(VARIANTS)} (default all)")
+    p.add_argument("--bound", type=float, default=0.05, help="largest allowed relative change (default 0.05)")
+    p.add_argument("--out", default="results-convergence", help="output directory")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    """Run the study an argparse namespace describes; 0 on success, 2 on a bad setting."""
+    from .convergence import VARIANTS, convergence_table, run_convergence
+
+    variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+    try:
+        unknown = [v for v in variants if v not in VARIANTS]
+        if unknown:
+            raise SettingsError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(VARIANTS)}")
+        if not 0 < args.bound < 1:
+            raise SettingsError(f"--bound = {args.bound:g}: must be between 0 and 1")
+        base = settings_from_args(args)
+    except SettingsError as exc:
+        print(f"mgsp convergence: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    res = run_convergence(base, out, variants=variants, scheduler=args.scheduler,
+                          cache_dir=args.cache, progress=not args.no_progress)
+    table = convergence_table(res, args.bound)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "convergence.md").write_text(f"# Convergence of the {base.preset} preset\n\n{table}\n")
+    res.to_netcdf(out / "convergence.nc", engine="scipy")
+    print(table)
+    print(f"\nwrote {out / 'convergence.md'} and {out / 'convergence.nc'}", file=sys.stderr)
+    return 0
