@@ -37,7 +37,10 @@ VARIANTS = {
     "modulus_half": "particle Young's modulus halved",
     "modulus_x2": "particle Young's modulus doubled",
     "duration_x2": "duration doubled (swept: the sweep, tail unchanged; stepped: settle and measure)",
+    "seed_plus_1": "another packing seed (the run-to-run spread, not a fidelity change)",
 }
+#: variants that measure the spread rather than change a fidelity setting
+REFERENCE_VARIANTS = ("seed_plus_1",)
 
 
 def _design_with(parameters: dict):
@@ -79,6 +82,8 @@ def variant_settings(base: SweepSettings) -> dict:
     else:
         out["duration_x2"] = apply_overrides(base, {"settle_s": 2.0 * base.settle_s,
                                                     "measure_s": 2.0 * base.measure_s})
+    seed = int(p.get("seed", particles.seed))
+    out["seed_plus_1"] = apply_overrides(base, {"seed": seed + 1})
     return {k: dataclasses.replace(v, preset=f"{base.preset}/{k}" if k != "base" else base.preset)
             .validated() for k, v in out.items()}
 
@@ -144,7 +149,7 @@ def convergence_table(res, bound: float = 0.05) -> str:
     names = [str(v) for v in res["variant"].values]
     head = ["fill", "pair", "base peak"] + [VARIANTS[n] for n in names[1:]]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    worst = 0.0
+    worst, spread = 0.0, 0.0
     for f in res["fill"].values:
         for i in res["input"].values:
             b = float(res["peak"].sel(variant="base", fill=f, input=i))
@@ -152,7 +157,11 @@ def convergence_table(res, bound: float = 0.05) -> str:
             cells = []
             for n in names[1:]:
                 rel = float(res["peak"].sel(variant=n, fill=f, input=i)) / b - 1.0
-                worst = max(worst, abs(rel)) if float(f) > 0 else worst
+                if float(f) > 0:
+                    if n in REFERENCE_VARIANTS:
+                        spread = max(spread, abs(rel))
+                    else:
+                        worst = max(worst, abs(rel))
                 cells.append(f"{100 * rel:+.1f} %" + (" **>**" if abs(rel) >= bound else ""))
             rows.append(f"| {100 * float(f):g} % | {LABEL[i]}/{LABEL[i]} | {b:.3g} @ {fb:.1f} Hz | "
                         + " | ".join(cells) + " |")
@@ -160,7 +169,11 @@ def convergence_table(res, bound: float = 0.05) -> str:
     rows.append("Wall time (sum of case times) per run: " + ", ".join(
         f"{n} {float(res['wall_time_s'].sel(variant=n)):.0f} s" for n in names) + ".")
     verdict = "met" if worst < bound else "NOT met"
-    rows.append(f"Largest change with particles: {100 * worst:.1f} % (criterion < {100 * bound:g} %: "
-                f"{verdict}). Zero-fill peaks, if listed, are estimator-limited (zeta = 1/600) and "
-                f"not judged; the linear reference gives them exactly.")
+    rows.append(f"Largest change with particles over the fidelity variants: {100 * worst:.1f} % "
+                f"(criterion < {100 * bound:g} %: {verdict}).")
+    if any(n in REFERENCE_VARIANTS for n in names):
+        rows.append(f"Largest change from another packing seed alone: {100 * spread:.1f} % (the "
+                    f"run-to-run spread the fidelity changes are to be read against).")
+    rows.append("Zero-fill peaks, if listed, are not judged: the mode is barely damped "
+                "(zeta = 1/600) and the linear reference gives them exactly.")
     return "\n".join(rows)

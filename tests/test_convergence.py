@@ -37,6 +37,7 @@ def test_each_variant_changes_one_setting(base):
         "modulus_half": {"parameters": {**base.parameters, "particle_youngs_modulus": 0.5 * modulus}},
         "modulus_x2": {"parameters": {**base.parameters, "particle_youngs_modulus": 2 * modulus}},
         "duration_x2": duration,
+        "seed_plus_1": {"parameters": {**base.parameters, "seed": 1}},
     }
     for name, fields in expected.items():
         s = v[name]
@@ -61,9 +62,12 @@ def _peaks(values):
 def test_table_judges_changes_with_particles_only():
     ok = convergence_table(_peaks({"base": [[300.0], [10.0]], "modulus_x2": [[150.0], [10.4]]}))
     assert "+4.0 %" in ok and "-50.0 %" in ok
-    assert "Largest change with particles: 4.0 %" in ok and "criterion < 5 %: met" in ok
-    bad = convergence_table(_peaks({"base": [[300.0], [10.0]], "cells_x2": [[300.0], [9.4]]}))
+    assert "fidelity variants: 4.0 %" in ok and "criterion < 5 %: met" in ok
+    bad = convergence_table(_peaks({"base": [[300.0], [10.0]], "cells_x2": [[300.0], [9.4]],
+                                    "seed_plus_1": [[300.0], [11.0]]}))
     assert "-6.0 % **>**" in bad and "NOT met" in bad
+    assert "fidelity variants: 6.0 %" in bad, "the seed is a reference, not a fidelity change"
+    assert "another packing seed alone: 10.0 %" in bad
 
 
 def test_cli_rejects_unknown_variant(capsys, tmp_path):

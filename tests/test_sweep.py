@@ -33,6 +33,8 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
     (["--set", "bogus=1"], "unknown setting 'bogus'"),
     (["--grid", "fill_fraction=0.1,0.2"], "sweep fill fractions with 'fills'"),
     (["--set", "representative_cells=2.5"], "representative_cells = 2.5: must be int"),
+    (["--preset", "paper", "--frequencies", "10,30000"], "step frequency 30000 Hz is outside (0, 25000) Hz"),
+    (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be a finite number > 0 s"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
     assert main(["sweep", "--out", str(tmp_path), *argv]) == 2
