@@ -29,8 +29,9 @@ def report(out: Path) -> None:
     for g in [d for d in wall.dims if d not in ("fill", "input")]:
         wall = wall.sum(g)
     total = float(wall.sum())
+    simulated = float(ds["simulated_s"].max())
     print(f"preset {s['preset']}: {wall.size} cases, sum of case wall times {total:.0f} s "
-          f"({s['jobs']} local workers), record {s['sweep_duration_s'] + s['tail_s']:g} s simulated per case")
+          f"({s['jobs']} local workers), {simulated:.3g} s simulated per case")
     print("fill    " + "".join(f"{i:>9}" for i in wall["input"].values) + "     share")
     for f in wall["fill"].values:
         row = wall.sel(fill=f)

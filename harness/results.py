@@ -145,6 +145,10 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
     rows.append("")
     rows.append("Peak |H| = largest transmissibility magnitude in the sweep band (m/m or rad/rad), "
                 "with its frequency. * the paper's 298.5 for θZ/θZ is without particles, not at 25 %.")
+    if 0.0 in fills and ds.attrs.get("excitation", "").startswith("stepped"):
+        rows.append("The 0 % column is not a steady state: a step's settle time does not settle the "
+                    "barely damped suspension modes (zeta = 1/600, decay time about 3 s); "
+                    "`mgsp linear-frf` gives the exact zero-fill transmissibility (peak about 300).")
     return "\n".join(rows)
 
 
