@@ -94,6 +94,10 @@ def test_summary_table_beside_paper(ds):
     assert "| 25 | 8 | -68 % |" in zz
     assert PAPER_PEAKS[("rz", "rz")] == (298.5, 268.5)
     assert "θZ/θZ (14)" in text
+    assert "not a steady state" not in text, "a swept sine's zero-fill column needs no warning"
+    stepped = ds.copy()
+    stepped.attrs["excitation"] = "stepped sine, 28 steps 5-300 Hz"
+    assert "The 0 % column is not a steady state" in summary_table(stepped)
 
 
 def test_figures_compute_then_plot(ds, tmp_path):
