@@ -109,7 +109,8 @@ def tiny_reference(tmp_path_factory, cache):
 def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design, estimator):
     """FRFs of the sweep at zero fill against the same estimator applied to the python-control
     reference's response to the same input (zeta = 0.02 to keep the ring-down short), within
-    1 % wherever the reference's coherence exceeds 0.99 (everywhere for the full record)."""
+    1 % of |H| plus (omega h)^2 wherever the reference's coherence exceeds 0.99 (everywhere
+    for the full record)."""
     from mgsp_core.linear import displacement_system
     from mgsp_core.modal import reduced_model
 
@@ -139,9 +140,13 @@ def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design, estimato
             if o == axis:
                 assert good.sum() > 50, f"{o}/{axis}: too few coherent bins"
             if good.any():
-                err = np.abs(h[good] / h_ref[good] - 1.0)
-                assert err.max() < 0.01, (f"{o}/{axis}: FRF error {err.max():.4f} at "
-                                          f"{ds['frequency'].values[good][err.argmax()]:.1f} Hz")
+                # 1 % of |H|, plus the FMU's second-order time discretisation, (omega h)^2 of the
+                # base amplitude, which dominates where |H| < 0.01 (above ~200 Hz at h = 2e-5 s;
+                # measured 0.42 (omega h)^2 at 300 Hz)
+                wh = 2 * np.pi * ds["frequency"].values[good] * s.output_interval_s
+                err = np.abs(h[good] - h_ref[good]) / (0.01 * np.abs(h_ref[good]) + wh ** 2)
+                assert err.max() < 1.0, (f"{o}/{axis}: FRF error {err.max():.3f} of the bound at "
+                                         f"{ds['frequency'].values[good][err.argmax()]:.1f} Hz")
 
 
 @pytest.mark.fmu
