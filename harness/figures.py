@@ -6,6 +6,7 @@ draws it (matplotlib imported lazily, Agg backend); :func:`paper_figures` writes
 
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,7 +53,7 @@ def figure_data(ds, input_axis: str, output_axis: str, grid_point: dict | None =
     return FigureData(input_axis, output_axis, ds["frequency"].values, mags, title, fig)
 
 
-def plot_pair(data: FigureData, path: str | Path, note: str = "") -> Path:
+def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_label: str = "no particles") -> Path:
     """Log magnitude over frequency, one curve per fill fraction; writes a PNG."""
     import matplotlib
 
@@ -63,7 +64,7 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "") -> Path:
     marker = "o" if data.frequency.size <= 100 else None  # stepped sines: show the steps
     for fill, mag in data.magnitude.items():
         ax.semilogy(data.frequency, mag, lw=1.1, marker=marker, ms=3,
-                    label="no particles" if fill == 0 else f"{100 * fill:g} % fill")
+                    label=zero_fill_label if fill == 0 else f"{100 * fill:g} % fill")
     ax.set_xlabel("frequency [Hz]")
     unit = "rad/rad" if data.input.startswith("r") else "m/m"
     ax.set_ylabel(f"|{LABEL[data.output]}/{LABEL[data.input]}| [{unit}]")
@@ -72,8 +73,8 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "") -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     if note:
-        fig.text(0.01, 0.01, note, fontsize=6, alpha=0.7)
-    fig.tight_layout()
+        fig.text(0.01, 0.01, "\n".join(textwrap.wrap(note, 140)), fontsize=6, alpha=0.7)
+    fig.tight_layout(rect=(0, 0.05 if note else 0, 1, 1))
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -86,9 +87,12 @@ def paper_figures(ds, out_dir: str | Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     inputs = set(str(i) for i in ds["input"].values)
     note = ds.attrs.get("excitation", "")
+    zero = "no particles"
+    if note.startswith("stepped"):  # the steps do not settle the barely damped modes
+        zero = "no particles (not settled; exact: mgsp linear-frf)"
     paths = []
     for i, o in PAPER_PAIRS:
         if i in inputs:
             d = figure_data(ds, i, o)
-            paths.append(plot_pair(d, out_dir / f"fig{d.figure:02d}_{o}_over_{i}.png", note))
+            paths.append(plot_pair(d, out_dir / f"fig{d.figure:02d}_{o}_over_{i}.png", note, zero))
     return paths
