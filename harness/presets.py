@@ -197,13 +197,6 @@ class SweepSettings:
 
     # ------------------------------------------------------------ derived
     @property
-    def record_duration_s(self) -> float:
-        """Simulated time of one case [s]: sweep plus tail, or all steps."""
-        if self.excitation == "swept":
-            return self.sweep_duration_s + self.tail_s
-        return float(self.stepped(1.0).excitation.time[-1])
-
-    @property
     def band_hz(self) -> tuple:
         """Lowest and highest excited frequency [Hz]."""
         if self.excitation == "swept":

@@ -196,9 +196,10 @@ def load_case(path: Path) -> dict:
 
 # ---------------------------------------------------------------- the sweep
 
-def _cost(case: Case, settings: SweepSettings) -> float:
-    """Rough relative cost (particle count ~ fill) to start the slowest cases first."""
-    return (0.02 + case.fill) * settings.record_duration_s
+def _cost(case: Case) -> float:
+    """Rough relative cost (particle count ~ fill; every case simulates the same record) to
+    start the slowest cases first."""
+    return 0.02 + case.fill
 
 
 def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | None = None,
@@ -240,7 +241,7 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
             results[c] = load_case(p)
         else:
             todo.append(c)
-    todo.sort(key=lambda c: -_cost(c, settings))
+    todo.sort(key=lambda c: -_cost(c))
     if todo:
         fmu = ensure_fmu(cache_dir)  # built once, here: every worker runs this same file
         bar = tqdm(total=len(all_cases), initial=len(all_cases) - len(todo), unit="case",
