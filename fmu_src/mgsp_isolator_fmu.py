@@ -79,6 +79,30 @@ _UNITS = {"fill_fraction": "1", "particle_diameter": "m", "particle_density": "k
           "friction": "1", "structural_damping_ratio": "1", "dem_time_step": "s"}
 
 
+def design_from_parameters(values: dict, config_file: str = ""):
+    """The design `config_file` names (default: the built-in one) with FMU parameter values
+    (a subset of :data:`PARAMETERS`, SI units) applied; a ConfigError names the FMU variable."""
+    import dataclasses
+
+    from mgsp_core.config import ConfigError, load_design
+
+    design = load_design(config_file) if config_file else default_design()
+    sections = {}
+    for name, value in values.items():
+        section, field = PARAMETERS[name]
+        sections.setdefault(section, {})[field] = value
+    try:
+        for section, fields in sections.items():
+            current = getattr(design, section)
+            design = dataclasses.replace(design, **{section: dataclasses.replace(current, **fields)})
+    except ConfigError as exc:  # name the FMU variable, not the design field
+        msg = str(exc)
+        for name, (section, field) in PARAMETERS.items():
+            msg = msg.replace(f"{section}.{field}", name)
+        raise ConfigError(msg) from None
+    return design
+
+
 class MGSP(Fmi2Slave):
     """Particle-damped modified Gough-Stewart vibration isolator (FEM + DEM)."""
 
@@ -124,24 +148,7 @@ class MGSP(Fmi2Slave):
 
     # ---------------------------------------------------------------- life cycle
     def _design(self):
-        import dataclasses
-
-        from mgsp_core.config import ConfigError, load_design
-
-        design = load_design(self.config_file) if self.config_file else default_design()
-        sections = {}
-        for name, (section, field) in PARAMETERS.items():
-            sections.setdefault(section, {})[field] = getattr(self, name)
-        try:
-            for section, values in sections.items():
-                current = getattr(design, section)
-                design = dataclasses.replace(design, **{section: dataclasses.replace(current, **values)})
-        except ConfigError as exc:  # name the FMU variable, not the design field
-            msg = str(exc)
-            for name, (section, field) in PARAMETERS.items():
-                msg = msg.replace(f"{section}.{field}", name)
-            raise ConfigError(msg) from None
-        return design
+        return design_from_parameters({name: getattr(self, name) for name in PARAMETERS}, self.config_file)
 
     def exit_initialization_mode(self):
         from mgsp_core.coupled import CoupledSimulator, InputError

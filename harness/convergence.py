@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .presets import SweepSettings, apply_overrides
+from .presets import SettingsError, SweepSettings, apply_overrides
 
-__all__ = ["VARIANTS", "auto_dem_time_step", "convergence_table", "run_convergence",
+__all__ = ["VARIANTS", "auto_dem_time_step", "check_variants", "convergence_table", "run_convergence",
            "variant_settings"]
 
 #: variant name -> what it changes
@@ -43,37 +43,37 @@ VARIANTS = {
 REFERENCE_VARIANTS = ("seed_plus_1",)
 
 
-def _design_with(parameters: dict):
-    """The default (or ``config_file``) design with the sweep's FMU parameters applied."""
-    from fmu_src.mgsp_isolator_fmu import PARAMETERS
-    from mgsp_core.config import default_design, load_design
+def check_variants(names) -> list:
+    """`names` as a list if every one is in :data:`VARIANTS`, else :class:`SettingsError`."""
+    names = list(names)
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        raise SettingsError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(VARIANTS)}")
+    return names
 
-    d = load_design(parameters["config_file"]) if parameters.get("config_file") else default_design()
-    for name, value in parameters.items():
-        if name in PARAMETERS:
-            section, fld = PARAMETERS[name]
-            d = dataclasses.replace(d, **{section: dataclasses.replace(getattr(d, section), **{fld: value})})
-    return d
+
+def _particles(parameters: dict):
+    """The particle settings the FMU uses with a sweep's fixed FMU parameters."""
+    from fmu_src.mgsp_isolator_fmu import design_from_parameters
+
+    values = {k: v for k, v in parameters.items() if k != "config_file"}
+    return design_from_parameters(values, parameters.get("config_file", "")).particles
 
 
 def auto_dem_time_step(parameters: dict) -> float:
     """The DEM time step [s] the FMU uses with these parameters (set or automatic)."""
     from mgsp_core.dem import choose_time_step
 
-    return choose_time_step(_design_with(parameters).particles).time_step_s
+    return choose_time_step(_particles(parameters)).time_step_s
 
 
 def variant_settings(base: SweepSettings) -> dict:
     """``{"base": base, variant: settings}`` for every variant of :data:`VARIANTS`."""
-    from mgsp_core.config import default_design
-
-    p = dict(base.parameters)
-    particles = _design_with(p).particles
-    cells = int(p.get("representative_cells", default_design().particles.representative_cells))
-    modulus = float(p.get("particle_youngs_modulus", particles.youngs_modulus_pa))
+    particles = _particles(base.parameters)
+    modulus = particles.youngs_modulus_pa
     out = {"base": base}
-    out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * cells})
-    out["dem_dt_half"] = apply_overrides(base, {"dem_time_step": 0.5 * auto_dem_time_step(p)})
+    out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * particles.representative_cells})
+    out["dem_dt_half"] = apply_overrides(base, {"dem_time_step": 0.5 * auto_dem_time_step(base.parameters)})
     # an explicitly set DEM step is kept; an automatic one follows the modulus
     out["modulus_half"] = apply_overrides(base, {"particle_youngs_modulus": 0.5 * modulus})
     out["modulus_x2"] = apply_overrides(base, {"particle_youngs_modulus": 2.0 * modulus})
@@ -82,8 +82,7 @@ def variant_settings(base: SweepSettings) -> dict:
     else:
         out["duration_x2"] = apply_overrides(base, {"settle_s": 2.0 * base.settle_s,
                                                     "measure_s": 2.0 * base.measure_s})
-    seed = int(p.get("seed", particles.seed))
-    out["seed_plus_1"] = apply_overrides(base, {"seed": seed + 1})
+    out["seed_plus_1"] = apply_overrides(base, {"seed": particles.seed + 1})
     return {k: dataclasses.replace(v, preset=f"{base.preset}/{k}" if k != "base" else base.preset)
             .validated() for k, v in out.items()}
 
@@ -112,10 +111,7 @@ def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=No
     from .results import assemble, peak_amplification
     from .sweep import run_sweep
 
-    names = ["base"] + list(variants if variants is not None else VARIANTS)
-    for n in names[1:]:
-        if n not in VARIANTS:
-            raise ValueError(f"unknown variant {n!r}: choose from {', '.join(VARIANTS)}")
+    names = ["base"] + check_variants(variants if variants is not None else VARIANTS)
     all_settings = variant_settings(base)
     out_dir = Path(out_dir)
     peaks, freqs, walls, elapsed = [], [], [], []

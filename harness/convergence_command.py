@@ -38,13 +38,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """Run the study an argparse namespace describes; 0 on success, 2 on a bad setting."""
-    from .convergence import VARIANTS, convergence_table, run_convergence
+    from .convergence import check_variants, convergence_table, run_convergence
 
-    variants = [v.strip() for v in args.variants.split(",") if v.strip()]
     try:
-        unknown = [v for v in variants if v not in VARIANTS]
-        if unknown:
-            raise SettingsError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(VARIANTS)}")
+        variants = check_variants(v.strip() for v in args.variants.split(",") if v.strip())
         if not 0 < args.bound < 1:
             raise SettingsError(f"--bound = {args.bound:g}: must be between 0 and 1")
         base = settings_from_args(args)

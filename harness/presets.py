@@ -313,8 +313,8 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: step settled 0.4 s and measured 0.15 s, with 7 representative cells and the particle modulus
 #: softened to 6e7 Pa. The convergence study (docs/harness.md) finds Z/Z and X/X converged
 #: within 2.5 %, but not the rotations at every fill (packing-seed spread up to 17 %; for
-#: thetaZ at 25 % fill the settle is too short). A swept sine's H1 is not converged at affordable sweep rates for
-#: the particle damper (its peaks fall as the sweep slows; docs/harness.md).
+#: thetaZ at 25 % fill the settle is too short). A swept sine's H1 is not converged at
+#: affordable sweep rates for the particle damper (its peaks fall as the sweep slows).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.4, measure_s=0.15, output_interval_s=2e-5, amplitude_m=1e-4,
                       amplitude_rad=1e-3,

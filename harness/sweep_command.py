@@ -12,8 +12,8 @@ import sys
 import time
 from pathlib import Path
 
-from .presets import AXES, ESTIMATORS, EXCITATIONS, FMU_PARAMETERS, PRESETS, SettingsError, apply_overrides, load_toml, \
-    parse_assignment, preset
+from .presets import AXES, ESTIMATORS, EXCITATIONS, FMU_PARAMETERS, PRESETS, SettingsError, \
+    apply_overrides, load_toml, parse_assignment, preset
 
 __all__ = ["add_parser", "add_settings_arguments", "run", "settings_from_args"]
 
@@ -32,7 +32,7 @@ def _axes(text):
 def add_settings_arguments(p) -> None:
     """The options that make SweepSettings (shared by ``sweep`` and ``convergence``)."""
     p.add_argument("--preset", default="quick", choices=sorted(PRESETS),
-                   help="starting settings (default quick: < 10 min on 2 cores; paper: converged, stepped sine)")
+                   help="starting settings (default quick: < 10 min on 2 cores; paper: steady-state stepped sine)")
     p.add_argument("--config", metavar="TOML", help="settings file (field names as in docs/harness.md)")
     p.add_argument("--fills", type=_floats, help="fill fractions, comma-separated, each in 0-0.95")
     p.add_argument("--inputs", type=_axes, help=f"input axes, comma-separated, from {','.join(AXES)}")
@@ -49,7 +49,8 @@ def add_settings_arguments(p) -> None:
     p.add_argument("--output-interval", type=float, dest="output_interval_s",
                    help="communication step = output interval [s]")
     p.add_argument("--estimator", choices=ESTIMATORS,
-                   help="FRF estimator (default full-record; tfestimate = Welch H1, MATLAB defaults)")
+                   help="FRF estimator of a swept sine (default tfestimate = Welch H1, MATLAB defaults; "
+                        "full-record = one rectangular segment)")
     p.add_argument("--segments", type=int, dest="n_segments", help="Welch segments of tfestimate (default 8)")
     p.add_argument("--jobs", type=int, help="local worker processes (default 2)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -80,8 +81,9 @@ def settings_from_args(args):
     if args.config:
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
-    for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s", "f_start", "f_end", "sweep_duration_s", "tail_s",
-                 "output_interval_s", "estimator", "n_segments", "jobs"):
+    for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s", "f_start",
+                 "f_end", "sweep_duration_s", "tail_s", "output_interval_s", "estimator", "n_segments",
+                 "jobs"):
         v = getattr(args, name, None)
         if v is not None:
             direct[name] = v
