@@ -2,8 +2,8 @@
 
 Starting from a preset (normally ``paper``), :data:`VARIANTS` change one setting each:
 the representative cells doubled, the DEM time step halved, the particle modulus halved
-and doubled, the duration doubled (a swept sine's sweep; a stepped sine's settle and measure
-times). Every variant is a full :func:`harness.sweep.run_sweep`
+and doubled, the duration doubled (a swept sine's sweep; a stepped sine's longest dwell,
+with its settle tolerance halved so that the steps do dwell longer). Every variant is a full :func:`harness.sweep.run_sweep`
 of the same fills and inputs in its own results directory (``out/<variant>/``, resumable
 like any sweep). The measure is the peak amplification (largest ``|H|`` in the band) of
 each direct pair (payload axis = input axis), compared with the base run:
@@ -36,7 +36,8 @@ VARIANTS = {
     "dem_dt_half": "DEM time step halved",
     "modulus_half": "particle Young's modulus halved",
     "modulus_x2": "particle Young's modulus doubled",
-    "duration_x2": "duration doubled (swept: the sweep, tail unchanged; stepped: settle and measure)",
+    "duration_x2": "duration doubled (swept: the sweep, tail unchanged; stepped: the longest dwell, "
+                   "with the settle tolerance halved)",
     "seed_plus_1": "another packing seed (the run-to-run spread, not a fidelity change)",
 }
 #: variants that measure the spread rather than change a fidelity setting
@@ -80,8 +81,8 @@ def variant_settings(base: SweepSettings) -> dict:
     if base.excitation == "swept":
         out["duration_x2"] = apply_overrides(base, {"sweep_duration_s": 2.0 * base.sweep_duration_s})
     else:
-        out["duration_x2"] = apply_overrides(base, {"settle_s": 2.0 * base.settle_s,
-                                                    "measure_s": 2.0 * base.measure_s})
+        out["duration_x2"] = apply_overrides(base, {"settle_tolerance": 0.5 * base.settle_tolerance,
+                                                    "max_dwell_s": 2.0 * base.max_dwell_s})
     out["seed_plus_1"] = apply_overrides(base, {"seed": particles.seed + 1})
     return {k: dataclasses.replace(v, preset=f"{base.preset}/{k}" if k != "base" else base.preset)
             .validated() for k, v in out.items()}

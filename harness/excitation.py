@@ -12,7 +12,7 @@ taper of :func:`taper`, which is C2 so that the acceleration has no jump at the 
 Velocity and acceleration follow from the exact product and chain rules.
 
 The deterministic cores (:func:`chirp_phase`, :func:`chirp_frequency`,
-:func:`log_sweep_phase`, :func:`log_sweep_frequency`, :func:`taper`) are small pure
+:func:`log_sweep_phase`, :func:`log_sweep_frequency`, :func:`taper`, :func:`smoothstep`) are small pure
 functions tested against their closed forms.
 """
 
@@ -40,7 +40,7 @@ class Excitation:
         Analytic second time derivative of `displacement` [m/s^2 or rad/s^2].
     frequency : ndarray, shape (n,)
         Instantaneous frequency d(phase)/dt / (2 pi) [Hz]; 0 where no excitation is
-        applied (ring-down tail, gaps between steps).
+        applied (ring-down tail).
     """
 
     time: np.ndarray
@@ -301,19 +301,115 @@ def log_sweep(f_s, f_end, t_end, dt, amplitude, *, amplitude_kind="displacement"
                              amplitude, amplitude_kind, taper(ta, t_end, t_ramp))
 
 
-def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
-                 settle_cycles=20, measure_cycles=20, ramp_cycles=5):
-    """Stepped sine: one tapered burst per frequency, each restarting at phase 0.
+def smoothstep(s):
+    """Quintic smoothstep ``S(s) = 10 s^3 - 15 s^4 + 6 s^5`` on [0, 1], its integral and derivatives.
 
-    Step ``k`` starts on a sample at time ``t_k`` and lasts
-    ``(settle_cycles + measure_cycles + ramp_cycles) / f_k``: the C2 taper ramps up over
-    the first `ramp_cycles` of the settle cycles and down over the `ramp_cycles` after
-    the measure cycles, so every step starts and ends at rest (displacement, velocity
-    and acceleration 0) and the next one can restart its phase at 0 without any jump.
-    The measure window is the samples in ``[t_k + settle_cycles / f_k,
-    t_k + (settle_cycles + measure_cycles) / f_k)``; it generally holds a non-integer
-    number of cycles, so estimate the fundamental by a least-squares fit at the known
-    frequency (:func:`harness.frf.fundamental`).
+    ``S`` rises from 0 to 1 with ``S' = S'' = 0`` at both ends (C2), so a frequency law
+    ``f_a + (f_b - f_a) S`` leaves the acceleration of the sine continuous.
+
+    Parameters
+    ----------
+    s : array_like, shape (n,)
+        Normalised time, in [0, 1].
+
+    Returns
+    -------
+    S, integral, dS, d2S : ndarray, shape (n,)
+        ``S(s)``, ``int_0^s S(u) du = s^6 - 3 s^5 + 5 s^4 / 2``, ``dS/ds``, ``d2S/ds2``.
+    """
+    s = np.asarray(s, dtype=float)
+    return (s**3 * (10.0 - 15.0 * s + 6.0 * s**2),
+            s**4 * (2.5 - 3.0 * s + s**2),
+            30.0 * s**2 * (1.0 - s) ** 2,
+            60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
+
+
+class ContinuousSine:
+    """A phase-continuous sine produced block by block on the sample grid ``k dt``.
+
+    The frequency either dwells (:meth:`dwell`) or moves to a new value along
+    :func:`smoothstep` (:meth:`glide`); the phase never jumps, and the displacement
+    amplitude is constant (or ``amplitude / (2 pi f(t))**2`` for an acceleration amplitude).
+    The signal starts at rest at ``t = 0`` with the C2 taper of :func:`taper` over `ramp_s`.
+    Block boundaries are exact times; a block holds the grid samples in ``[start, end)``.
+    This is the signal of a stepped sine whose dwell is decided while it runs
+    (:mod:`harness.stepped`); :func:`stepped_sine` is its fixed-dwell form.
+
+    Parameters
+    ----------
+    frequency : float
+        Initial frequency [Hz], > 0 and below ``1 / (2 dt)``.
+    dt : float
+        Sample interval [s], > 0.
+    amplitude : float
+        Displacement [m or rad] or acceleration amplitude [m/s^2 or rad/s^2], finite, > 0.
+    amplitude_kind : {'displacement', 'acceleration'}
+        Meaning of `amplitude`.
+    ramp_s : float
+        Length of the start taper [s], >= 0.
+    """
+
+    def __init__(self, frequency, dt, amplitude, amplitude_kind="displacement", ramp_s=0.0):
+        _check_positive("frequency", frequency)
+        _check_positive("dt", dt)
+        _check_below_nyquist("frequency", frequency, dt)
+        _check_positive("amplitude", amplitude)
+        _check_kind(amplitude_kind)
+        _check_non_negative("ramp_s", ramp_s)
+        self.dt, self.amplitude, self.amplitude_kind, self.ramp_s = dt, amplitude, amplitude_kind, ramp_s
+        self.frequency = float(frequency)
+        self.time = 0.0  # exact start time of the next block [s]
+        self.phase = 0.0  # phase at self.time [rad]
+        self.n_samples = 0  # grid samples produced so far
+
+    def dwell(self, duration):
+        """The next `duration` [s] at the current frequency (:class:`Excitation`)."""
+        return self.glide(self.frequency, duration)
+
+    def glide(self, frequency, duration):
+        """The next `duration` [s], the frequency moving to `frequency` [Hz] along
+        :func:`smoothstep` (:class:`Excitation` with absolute times)."""
+        _check_positive("frequency", frequency)
+        _check_below_nyquist("frequency", frequency, self.dt)
+        _check_positive("duration", duration)
+        end = self.time + duration
+        n_end = max(int(np.ceil(end / self.dt - 1e-9)), self.n_samples)
+        t = self.dt * np.arange(self.n_samples, n_end)
+        f_a, jump = self.frequency, frequency - self.frequency
+        step, integral, dstep, d2step = smoothstep((t - self.time) / duration)
+        f = f_a + jump * step
+        phase = self.phase + 2.0 * np.pi * (f_a * (t - self.time) + jump * duration * integral)
+        if self.ramp_s > 0.0:  # the start taper, flat after ramp_s
+            window = taper(np.minimum(t, self.ramp_s), 2.0 * self.ramp_s, self.ramp_s)
+        else:
+            window = (np.ones_like(t), np.zeros_like(t), np.zeros_like(t))
+        block = _sweep_excitation(t, np.ones(t.size, dtype=bool), phase, f, jump * dstep / duration,
+                                  jump * d2step / duration**2, self.amplitude, self.amplitude_kind,
+                                  window)
+        self.time, self.n_samples = end, n_end
+        self.phase += 2.0 * np.pi * duration * (f_a + 0.5 * jump)
+        self.frequency = float(frequency)
+        return block
+
+
+def concatenate(blocks):
+    """One :class:`Excitation` from consecutive blocks (e.g. of :class:`ContinuousSine`)."""
+    return Excitation(*(np.concatenate([getattr(b, name) for b in blocks])
+                        for name in ("time", "displacement", "velocity", "acceleration", "frequency")))
+
+
+def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
+                 settle_cycles=20, measure_cycles=20, ramp_cycles=5, transition_s=0.05):
+    """Phase-continuous stepped sine with a fixed dwell per step (:class:`ContinuousSine`).
+
+    The frequency dwells at ``f_k`` for ``settle_cycles + measure_cycles`` cycles and then
+    moves to ``f_{k+1}`` over `transition_s` along :func:`smoothstep`, at constant amplitude
+    and without a phase jump, so each step starts from the steady state of the one before
+    (near its own when the steps are close) instead of from rest. The record starts at rest
+    (C2 taper over the first `ramp_cycles` of the first step) and ends with the last measure
+    window. The measure window of step ``k`` is the samples in the last `measure_cycles` of
+    its dwell; it generally holds a non-integer number of cycles, so estimate the
+    fundamental by a least-squares fit at the known frequency (:func:`harness.frf.fundamental`).
 
     Parameters
     ----------
@@ -325,15 +421,17 @@ def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
         Displacement amplitude [m or rad] or acceleration amplitude [m/s^2 or rad/s^2]
         of the steady part of every step, finite and > 0.
     amplitude_kind : {'displacement', 'acceleration'}
-        Meaning of `amplitude`; for 'acceleration' step ``k`` has displacement amplitude
-        ``amplitude / (2 pi f_k)**2``.
+        Meaning of `amplitude`; for 'acceleration' the displacement amplitude is
+        ``amplitude / (2 pi f(t))**2``, i.e. ``amplitude / (2 pi f_k)**2`` in step ``k``.
     settle_cycles : int or array_like of int, shape (n_steps,)
-        Cycles before the measure window (ramp included), >= `ramp_cycles`; one value for
-        every step or one per step.
+        Cycles of each dwell before its measure window, >= 0 (the first step's >=
+        `ramp_cycles`: its ramp is part of them); one value for every step or one per step.
     measure_cycles : int or array_like of int, shape (n_steps,)
         Cycles in the measure window, >= 1; one value or one per step.
     ramp_cycles : int
-        Cycles of each taper ramp, >= 0.
+        Cycles of the start taper, >= 0.
+    transition_s : float
+        Duration of each frequency change between steps [s], > 0.
 
     Returns
     -------
@@ -343,40 +441,28 @@ def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
     _check_positive("dt", dt)
     _check_positive("amplitude", amplitude)
     _check_kind(amplitude_kind)
+    _check_positive("transition_s", transition_s)
     if frequencies.ndim != 1 or not np.all(np.isfinite(frequencies) & (frequencies > 0)):
         raise ValueError(f"frequencies must be a 1-D array of finite values > 0 Hz, "
                          f"got {frequencies!r}")
     _check_below_nyquist("frequencies", frequencies.max(), dt)
-    settle_cycles = _per_step("settle_cycles", settle_cycles, frequencies.size)
-    measure_cycles = _per_step("measure_cycles", measure_cycles, frequencies.size)
-    for k in range(frequencies.size):
-        _check_step_cycles(settle_cycles[k], measure_cycles[k], ramp_cycles)
-    settle_cycles, measure_cycles = settle_cycles.astype(int), measure_cycles.astype(int)
+    n_steps = frequencies.size
+    settle_cycles = _per_step("settle_cycles", settle_cycles, n_steps)
+    measure_cycles = _per_step("measure_cycles", measure_cycles, n_steps)
+    for k in range(n_steps):
+        _check_step_cycles(settle_cycles[k], measure_cycles[k], ramp_cycles if k == 0 else 0)
 
-    n_cycles = settle_cycles + measure_cycles + ramp_cycles
-    durations = n_cycles / frequencies
-    starts = np.zeros_like(frequencies)
-    for k in range(1, frequencies.size):
-        starts[k] = np.ceil((starts[k - 1] + durations[k - 1]) / dt) * dt
-    t = _time_grid(starts[-1] + durations[-1], dt)
-
-    x, v, a, freq = (np.zeros_like(t) for _ in range(4))
-    slices = np.empty((frequencies.size, 2), dtype=int)
+    sine = ContinuousSine(frequencies[0], dt, amplitude, amplitude_kind, ramp_cycles / frequencies[0])
+    blocks, slices = [], np.empty((n_steps, 2), dtype=int)
     for k, f in enumerate(frequencies):
-        tau = t - starts[k]
-        seg = (tau >= 0.0) & (tau <= durations[k])
-        disp_amp = amplitude if amplitude_kind == "displacement" else (
-            amplitude / (2.0 * np.pi * f) ** 2)
-        w, dw, d2w = taper(tau[seg], durations[k], ramp_cycles / f)
-        omega = 2.0 * np.pi * f
-        x[seg], v[seg], a[seg] = _modulated_sine(
-            omega * tau[seg], omega, 0.0, disp_amp * w, disp_amp * dw, disp_amp * d2w)
-        freq[seg] = f
-        window = seg & (tau >= settle_cycles[k] / f) & (
-            tau < (settle_cycles[k] + measure_cycles[k]) / f)
-        index = np.flatnonzero(window)
-        slices[k] = index[0], index[-1] + 1
-    return SteppedSine(Excitation(t, x, v, a, freq), frequencies, slices)
+        if k:
+            blocks.append(sine.glide(f, transition_s))
+        if settle_cycles[k]:
+            blocks.append(sine.dwell(settle_cycles[k] / f))
+        start = sine.n_samples
+        blocks.append(sine.dwell(measure_cycles[k] / f))
+        slices[k] = start, sine.n_samples
+    return SteppedSine(concatenate(blocks), frequencies, slices)
 
 
 # ------------------------------------------------------------------------ internals
@@ -514,5 +600,5 @@ def _check_step_cycles(settle_cycles, measure_cycles, ramp_cycles):
         if not (isinstance(value, (int, np.integer)) and value >= low):
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
     if ramp_cycles > settle_cycles:
-        raise ValueError(f"ramp_cycles must be <= settle_cycles = {settle_cycles!r}, "
+        raise ValueError(f"ramp_cycles must be <= the first step's settle_cycles = {settle_cycles!r}, "
                          f"got {ramp_cycles!r}")

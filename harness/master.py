@@ -199,6 +199,70 @@ class FmuMaster:
         wall = _time.perf_counter() - t0
         return RunRecord(np.array(res["time"]), {n: np.array(res[n]) for n in outputs}, wall)
 
+    def stepper(self, inputs: list[str], outputs: list[str], output_interval: float,
+                parameters: dict | None = None):
+        """Initialise a run and return a function that advances it sample by sample.
+
+        For a master that decides the input as it goes (:func:`harness.stepped.measure_stepped`).
+        The FMU is initialised as :meth:`run` does (start values, inputs 0 at t = 0).
+
+        Parameters
+        ----------
+        inputs : list of str
+            FMU input names, in the order of the rows of `u` below.
+        outputs : list of str
+            FMU output names, in the order of the rows returned.
+        output_interval : float
+            Communication step [s].
+        parameters : dict, optional
+            FMU parameter start values.
+
+        Returns
+        -------
+        advance : callable
+            ``advance(u) -> y``: `u` (n_in, m) the input values at the next m communication
+            points t_k (set before each ``doStep(t_k, h)``), `y` (n_out, m) the outputs at
+            t_{k+1}.
+        initial_output : ndarray, shape (n_out,)
+            The outputs at t = 0.
+        """
+        from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
+
+        unknown = [n for n in list(inputs) + list(outputs) + list(parameters or {}) if n not in self.variables]
+        if unknown:
+            raise ValueError(f"not variables of the FMU: {unknown}")
+        if not (output_interval > 0 and np.isfinite(output_interval)):
+            raise ValueError(f"output_interval must be a finite number > 0 s, got {output_interval!r}")
+        start = {}
+        for k, v in (parameters or {}).items():
+            kind = self.variables[k].type
+            start[k] = int(v) if kind == "Integer" else (str(v) if kind == "String" else float(v))
+        fmu = self._fresh_instance()
+        fmu.setupExperiment(startTime=0.0)
+        start = apply_start_values(fmu, self.model_description, start, settable=settable_in_instantiated)
+        fmu.enterInitializationMode()
+        apply_start_values(fmu, self.model_description, start, settable=settable_in_initialization_mode)
+        in_vr = [self.variables[n].valueReference for n in inputs]
+        out_vr = [self.variables[n].valueReference for n in outputs]
+        fmu.setReal(in_vr, [0.0] * len(in_vr))
+        fmu.exitInitializationMode()
+        self.runs += 1
+        step = 0
+
+        def advance(u):
+            nonlocal step
+            u = np.asarray(u, dtype=float)
+            y = np.empty((len(out_vr), u.shape[1]))
+            for j in range(u.shape[1]):
+                fmu.setReal(in_vr, u[:, j].tolist())
+                fmu.doStep(currentCommunicationPoint=step * output_interval,
+                           communicationStepSize=output_interval)
+                step += 1
+                y[:, j] = fmu.getReal(out_vr)
+            return y
+
+        return advance, np.array(fmu.getReal(out_vr), dtype=float)
+
     def close(self) -> None:
         """Free the instance and remove an extraction made by this object."""
         if self._instance is not None:

@@ -42,7 +42,7 @@ EXCITATIONS = ("swept", "stepped")
 #: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
                   55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
-#: C2 ramp of each step and the fewest settle and measure cycles of a step
+#: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 
 
@@ -65,10 +65,13 @@ class SweepSettings:
     excitation : str
         ``"swept"``: the paper's linear swept sine (Eq. 7) from `f_start` to `f_end` in
         `sweep_duration_s`, then `tail_s` of ring-down, FRFs by `estimator`.
-        ``"stepped"``: a stepped sine at `frequencies_hz`, each step settled for `settle_s`
-        and measured over `measure_s` (each at least 3 whole cycles, 2-cycle C2 ramps),
-        FRF = ratio of the fundamentals (the steady-state response at the base amplitude,
-        the well-defined FRF of the amplitude-dependent particle damper).
+        ``"stepped"``: a phase-continuous stepped sine at `frequencies_hz`
+        (:mod:`harness.stepped`): each step settles for at least `settle_s`, then windows of
+        `measure_s` are measured until two consecutive ones agree within `settle_tolerance`
+        or the step has dwelt `max_dwell_s`; the frequency glides to the next step over
+        `transition_s`. FRF = ratio of the fundamentals in the last window (the steady-state
+        response at the base amplitude, the well-defined FRF of the amplitude-dependent
+        particle damper).
     f_start, f_end : float
         Sweep start and end frequency [Hz] (swept).
     sweep_duration_s : float
@@ -78,7 +81,17 @@ class SweepSettings:
     frequencies_hz : tuple of float
         Step frequencies [Hz] (stepped), each > 0 and below the Nyquist frequency.
     settle_s, measure_s : float
-        Settle time before, and length of, each step's measure window [s] (stepped).
+        Least settle time of a step and length of its measure windows [s] (stepped; each
+        rounded up to whole cycles, at least 3).
+    settle_tolerance : float
+        Relative change of the step's transmissibilities (the input's three payload axes)
+        between consecutive windows at which a step counts as settled [-] (stepped);
+        0 = one window per step after `settle_s` (fixed dwell).
+    max_dwell_s : float
+        Longest dwell of a step, settle included [s] (stepped); a step that reaches it is
+        reported as not settled (results variable ``step_settled``).
+    transition_s : float
+        Duration of the smooth frequency change between steps [s] (stepped).
     ramp_s : float
         C2 taper at each end of the sweep [s].
     output_interval_s : float
@@ -113,8 +126,11 @@ class SweepSettings:
     tail_s: float = 1.0
     ramp_s: float = 0.02
     frequencies_hz: tuple = PAPER_STEPS_HZ
-    settle_s: float = 0.4
-    measure_s: float = 0.15
+    settle_s: float = 0.2
+    measure_s: float = 0.1
+    settle_tolerance: float = 0.02
+    max_dwell_s: float = 8.0
+    transition_s: float = 0.05
     output_interval_s: float = 2e-5
     amplitude_m: float = 1e-5
     amplitude_rad: float = 1e-4
@@ -173,10 +189,14 @@ class SweepSettings:
                                     f"Nyquist frequency of the output interval {self.output_interval_s:g} s")
         if len(set(steps)) != len(steps):
             raise SettingsError("frequencies_hz must not repeat a value")
-        for name in ("settle_s", "measure_s"):
+        for name in ("settle_s", "measure_s", "max_dwell_s", "transition_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 < v < float("inf")):
                 raise SettingsError(f"{name} = {v!r}: must be a finite number > 0 s")
+        v = self.settle_tolerance
+        if not (isinstance(v, (int, float)) and 0 <= v < 1):
+            raise SettingsError(f"settle_tolerance = {v!r}: must be a number in [0, 1) "
+                                f"(0 = one measure window per step)")
         if self.estimator not in ESTIMATORS:
             raise SettingsError(f"estimator = {self.estimator!r}: choose from {', '.join(ESTIMATORS)}")
         if not (isinstance(self.jobs, int) and self.jobs >= 1):
@@ -210,13 +230,13 @@ class SweepSettings:
         measure = np.maximum(np.ceil(self.measure_s * f).astype(int), STEP_MIN_CYCLES)
         return settle, measure
 
-    def stepped(self, amplitude: float):
-        """The stepped sine of these settings (:class:`harness.excitation.SteppedSine`)."""
-        from .excitation import stepped_sine
+    def dwell_rule(self):
+        """The stepped sine's :class:`harness.stepped.DwellRule` of these settings."""
+        from .stepped import DwellRule
 
         settle, measure = self.step_cycles()
-        return stepped_sine(self.frequencies_hz, self.output_interval_s, amplitude, settle_cycles=settle,
-                            measure_cycles=measure, ramp_cycles=STEP_RAMP_CYCLES)
+        return DwellRule(settle, measure, float(self.settle_tolerance), float(self.max_dwell_s),
+                         float(self.transition_s), STEP_RAMP_CYCLES)
 
     def excitation_label(self) -> str:
         """One line describing the excitation."""
@@ -225,9 +245,12 @@ class SweepSettings:
             return (f"linear swept sine {self.f_start:g}-{self.f_end:g} Hz in {self.sweep_duration_s:g} s "
                     f"(paper Eq. 7), C2 taper {self.ramp_s:g} s, tail {self.tail_s:g} s, {amp}, "
                     f"communication step {self.output_interval_s:g} s")
+        dwell = (f"measured in {self.measure_s:g} s windows until the estimate's standard error and "
+                 f"drift are within {100 * self.settle_tolerance:g} % or {self.max_dwell_s:g} s have passed"
+                 if self.settle_tolerance > 0 else f"measured {self.measure_s:g} s")
         return (f"stepped sine, {len(self.frequencies_hz)} steps {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
-                f"each settled {self.settle_s:g} s and measured {self.measure_s:g} s (>= {STEP_MIN_CYCLES} "
-                f"cycles each, {STEP_RAMP_CYCLES}-cycle C2 ramps), {amp}, communication step "
+                f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
+                f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step "
                 f"{self.output_interval_s:g} s")
 
     def amplitude(self, axis: str) -> float:
@@ -245,7 +268,8 @@ class SweepSettings:
     def estimator_label(self) -> str:
         """One line saying how the FRFs were estimated."""
         if self.excitation == "stepped":
-            return "ratio of the fundamentals (least squares at the step frequency) in each step's measure window"
+            return ("ratio of the fundamentals (least squares at the step frequency) over the second half "
+                    "of each step's measure windows")
         if self.estimator == "tfestimate":
             return (f"H1, Welch (Hamming, {self.n_segments} segments, 50 % overlap, MATLAB tfestimate "
                     f"defaults)")
@@ -316,7 +340,8 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: thetaZ at 25 % fill the settle is too short). A swept sine's H1 is not converged at
 #: affordable sweep rates for the particle damper (its peaks fall as the sweep slows).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
-                      settle_s=0.4, measure_s=0.15, output_interval_s=2e-5, amplitude_m=1e-4,
+                      settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
+                      transition_s=0.05, output_interval_s=2e-5, amplitude_m=1e-4,
                       amplitude_rad=1e-3,
                       parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
 

@@ -58,6 +58,9 @@ def assemble(results: dict, settings: SweepSettings):
     coh = np.full(H.shape, np.nan)
     per_case = {k: np.full(shape_case, np.nan) for k in
                 ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s")}
+    stepped = "step_settled" in first
+    per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
+                (("step_uncertainty", "step_drift", "step_settled", "step_dwell_s") if stepped else ())}
     for case, r in results.items():
         if not np.array_equal(np.asarray(r["frequency"]), freq):
             raise ValueError(f"case {case.name()} has another frequency grid")
@@ -67,6 +70,8 @@ def assemble(results: dict, settings: SweepSettings):
         coh[idx] = r["coherence"]
         for k in per_case:
             per_case[k][idx] = r[k]
+        for k in per_step:
+            per_step[k][idx] = r[k]
     dims_case = grid_names + ["fill", "input"]
     dims = dims_case + ["output", "frequency"]
     coords = {g: list(settings.grid[g]) for g in grid_names}
@@ -78,6 +83,17 @@ def assemble(results: dict, settings: SweepSettings):
          "coherence": (dims, coh, {"long_name": "ordinary coherence", "units": "1"}),
          **{k: (dims_case, v, {"units": "J" if k.endswith("_j") else "s"}) for k, v in per_case.items()}},
         coords=coords)
+    if stepped:
+        dims_step = dims_case + ["frequency"]
+        ds["step_uncertainty"] = (dims_step, per_step["step_uncertainty"], {
+            "long_name": "relative standard error of the step's estimate (the input's three "
+                         "payload axes)", "units": "1"})
+        ds["step_drift"] = (dims_step, per_step["step_drift"], {
+            "long_name": "relative difference of the means of the estimate's two halves", "units": "1"})
+        ds["step_settled"] = (dims_step, per_step["step_settled"].astype(bool), {
+            "long_name": "step settled within the settle tolerance before the longest dwell"})
+        ds["step_dwell_s"] = (dims_step, per_step["step_dwell_s"], {
+            "long_name": "time spent at the step frequency", "units": "s"})
     ds["frequency"].attrs["units"] = "Hz"
     ds["fill"].attrs.update(units="1", long_name="fill fraction")
     ds.attrs.update(
@@ -145,9 +161,17 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
     rows.append("")
     rows.append("Peak |H| = largest transmissibility magnitude in the sweep band (m/m or rad/rad), "
                 "with its frequency. * the paper's 298.5 for θZ/θZ is without particles, not at 25 %.")
+    if "step_settled" in ds:
+        settled = ds["step_settled"].sel(sel)
+        for f in fills:
+            s = settled.sel(fill=f)
+            if not bool(s.all()):
+                rows.append(f"At {100 * f:g} % fill {int((~s).sum())} of {s.size} steps (inputs x steps) did "
+                            f"not settle within the longest dwell; `step_settled`, `step_uncertainty` and "
+                            f"`step_drift` in transmissibility.nc say which and by how much.")
     if 0.0 in fills and ds.attrs.get("excitation", "").startswith("stepped"):
-        rows.append("The 0 % column is not a steady state: a step's settle time does not settle the "
-                    "barely damped suspension modes (zeta = 1/600, decay time about 3 s); "
+        rows.append("The 0 % column is not a steady state: the barely damped suspension modes "
+                    "(zeta = 1/600, decay time about 3 s) do not settle within a step's longest dwell; "
                     "`mgsp linear-frf` gives the exact zero-fill transmissibility (peak about 300).")
     return "\n".join(rows)
 

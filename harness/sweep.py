@@ -1,9 +1,10 @@
 """Fill-fraction sweeps through the FMU: the case grid, on-disk results, local or dask workers.
 
 * :func:`cases` -- the grid: fill fractions x input axes x the settings' extra grid.
-* :func:`run_case` -- one case in the calling process: the paper's swept sine on one base
-  axis through the FMU (:class:`harness.master.FmuMaster`, one per process, reused with
-  ``reset``), H1 transmissibility to the payload CM's six displacements.
+* :func:`run_case` -- one case in the calling process: the paper's swept sine (H1) or a
+  stepped sine that dwells until steady (:mod:`harness.stepped`) on one base axis through
+  the FMU (:class:`harness.master.FmuMaster`, one per process, reused with ``reset``),
+  transmissibility to the payload CM's six displacements.
 * :func:`run_sweep` -- every case not already on disk, in local worker processes (default)
   or on a dask.distributed cluster (``scheduler=ADDRESS``); each finished case is written
   at once, atomically (temporary file, then rename), so an interrupted sweep resumes where
@@ -119,46 +120,60 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         frequencies); ``H`` (6, n_f) complex, payload CM displacement [m or rad] over base
         displacement [m or rad] for the outputs x, y, z, rx, ry, rz; ``coherence`` (6, n_f)
         [-] (nan for a stepped sine); ``dissipated_energy_j``,
-        ``max_kinetic_energy_j`` [J]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid.
+        ``max_kinetic_energy_j`` [J]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
+        stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
+        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s].
     """
     from .excitation import linear_sweep
     from .frf import stepped_sine_frf, transmissibility
     from .master import base_motion_input
+    from .presets import PAPER_OUTPUTS
+    from .stepped import measure_stepped
 
     s = settings
     h = s.output_interval_s
     amplitude = s.amplitude(case.input)
+    master = _master(cache_dir, fmu_path)
+    t0 = time.perf_counter()
+    extra = {}
     if s.excitation == "swept":
         ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, amplitude, t_ramp=s.ramp_s,
                           t_tail=s.tail_s)
-    else:
-        steps = s.stepped(amplitude)
-        ex = steps.excitation
-    t0 = time.perf_counter()
-    rec = _master(cache_dir, fmu_path).run(base_motion_input(case.input, ex), RECORDED, h,
-                                 case.parameters(s), stop_time=float(ex.time[-1]))
-    n = min(ex.time.size, rec.time.size)
-    if n < ex.time.size - 1:
-        raise RuntimeError(f"case {case.name()}: the FMU stopped at t = {rec.time[-1]:.6g} s of "
-                           f"{ex.time[-1]:.6g} s")
-    y = np.vstack([rec.outputs[f"payload_{a}"][:n] for a in AXES])
-    if s.excitation == "swept":
+        rec = master.run(base_motion_input(case.input, ex), RECORDED, h, case.parameters(s),
+                         stop_time=float(ex.time[-1]))
+        n = min(ex.time.size, rec.time.size)
+        if n < ex.time.size - 1:
+            raise RuntimeError(f"case {case.name()}: the FMU stopped at t = {rec.time[-1]:.6g} s of "
+                               f"{ex.time[-1]:.6g} s")
+        outputs = {k: v[:n] for k, v in rec.outputs.items()}
+        y = np.vstack([outputs[f"payload_{a}"] for a in AXES])
         est = transmissibility(ex.displacement[:n], y, h, settings=s.frf_settings(n))
         band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
         freq, H, coherence = est.frequency[band], est.H[:, band], est.coherence[:, band]
         nperseg, nfft = est.settings.nperseg, est.settings.nfft
+        simulated = float(rec.time[n - 1])
     else:
-        est = stepped_sine_frf(ex.time[:n], ex.displacement[:n], y, steps.step_frequency,
-                               steps.measure_slices)
+        a = case.input
+        advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, h,
+                                     case.parameters(s))
+        judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
+        steps = measure_stepped(advance, y0, s.frequencies_hz, h, amplitude, s.dwell_rule(), judged)
+        ex = steps.excitation
+        outputs = dict(zip(RECORDED, steps.outputs))
+        y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
+        est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices)
         freq, H = est.frequency, est.H
         coherence = np.full(H.shape, np.nan)  # not defined for one window per step
         nperseg = nfft = 0
+        simulated = float(ex.time[-1])
+        extra = {"step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
+                 "step_settled": steps.settled, "step_dwell_s": steps.dwell_s}
     return {
         "frequency": freq, "H": H, "coherence": coherence,
-        "dissipated_energy_j": float(rec.outputs["particle_dissipated_energy"][n - 1]),
-        "max_kinetic_energy_j": float(np.max(rec.outputs["particle_kinetic_energy"][:n])),
-        "wall_time_s": time.perf_counter() - t0, "simulated_s": float(rec.time[n - 1]),
-        "nperseg": nperseg, "nfft": nfft, "host": os.getpid(),
+        "dissipated_energy_j": float(outputs["particle_dissipated_energy"][-1]),
+        "max_kinetic_energy_j": float(np.max(outputs["particle_kinetic_energy"])),
+        "wall_time_s": time.perf_counter() - t0, "simulated_s": simulated,
+        "nperseg": nperseg, "nfft": nfft, "host": os.getpid(), **extra,
     }
 
 

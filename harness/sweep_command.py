@@ -40,8 +40,12 @@ def add_settings_arguments(p) -> None:
                    help="swept (the paper's Eq. 7 swept sine) or stepped (steady-state stepped sine)")
     p.add_argument("--frequencies", type=_floats, dest="frequencies_hz",
                    help="step frequencies [Hz], comma-separated (stepped)")
-    p.add_argument("--settle", type=float, dest="settle_s", help="settle time of each step [s] (stepped)")
-    p.add_argument("--measure", type=float, dest="measure_s", help="measure window of each step [s] (stepped)")
+    p.add_argument("--settle", type=float, dest="settle_s", help="least settle time of each step [s] (stepped)")
+    p.add_argument("--measure", type=float, dest="measure_s", help="measure window [s] (stepped)")
+    p.add_argument("--tolerance", type=float, dest="settle_tolerance",
+                   help="relative standard error and drift at which a step is settled (stepped; "
+                        "0 = one window after --settle)")
+    p.add_argument("--max-dwell", type=float, dest="max_dwell_s", help="longest dwell of a step [s] (stepped)")
     p.add_argument("--f-start", type=float, help="sweep start frequency [Hz]")
     p.add_argument("--f-end", type=float, help="sweep end frequency [Hz] (below Nyquist of --output-interval)")
     p.add_argument("--duration", type=float, dest="sweep_duration_s", help="sweep duration [s]")
@@ -81,7 +85,8 @@ def settings_from_args(args):
     if args.config:
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
-    for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s", "f_start",
+    for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s",
+                 "settle_tolerance", "max_dwell_s", "f_start",
                  "f_end", "sweep_duration_s", "tail_s", "output_interval_s", "estimator", "n_segments",
                  "jobs"):
         v = getattr(args, name, None)

@@ -30,7 +30,7 @@ def test_each_variant_changes_one_setting(base):
     if base.excitation == "swept":
         duration = {"sweep_duration_s": 2 * base.sweep_duration_s}
     else:
-        duration = {"settle_s": 2 * base.settle_s, "measure_s": 2 * base.measure_s}
+        duration = {"settle_tolerance": base.settle_tolerance / 2, "max_dwell_s": 2 * base.max_dwell_s}
     expected = {
         "cells_x2": {"parameters": {**base.parameters, "representative_cells": 2 * cells}},
         "dem_dt_half": {"parameters": {**base.parameters, "dem_time_step": 0.5 * dt}},

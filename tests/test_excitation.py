@@ -192,48 +192,78 @@ def test_untapered_sweep_velocity_jumps_as_paper():
 # ----------------------------------------------------------------------- stepped sine
 
 
+def test_smoothstep_closed_form():
+    s = np.linspace(0.0, 1.0, 100001)
+    step, integral, dstep, d2step = ex.smoothstep(s)
+    assert_close(step[[0, -1]], [0.0, 1.0], atol=1e-15, quantity="S at the ends")
+    assert_close(dstep[[0, -1]], 0.0, atol=1e-15, quantity="S' at the ends")
+    assert_close(d2step[[0, -1]], 0.0, atol=1e-12, quantity="S'' at the ends")
+    ds = s[1] - s[0]
+    assert_close(central_difference(step, ds), dstep[1:-1], atol=1e-8, quantity="S'")
+    assert_close(central_difference(dstep, ds), d2step[1:-1], atol=1e-7, quantity="S''")
+    trapezoid = np.concatenate([[0.0], np.cumsum(0.5 * (step[1:] + step[:-1]) * ds)])
+    assert_close(integral, trapezoid, atol=1e-10, quantity="integral of S")
+    assert integral[-1] == pytest.approx(0.5, abs=1e-15), "mean of S over [0, 1] is 1/2"
+
+
+def test_continuous_sine_blocks_join_without_seams():
+    """Two blocks equal one block of the same total length, and a glide's phase advance is
+    2 pi T (f_a + f_b) / 2, the integral of its frequency."""
+    dt, amp = 1e-4, 1e-3
+    one = ex.ContinuousSine(10.0, dt, amp, ramp_s=0.05)
+    whole = one.dwell(0.5)
+    two = ex.ContinuousSine(10.0, dt, amp, ramp_s=0.05)
+    split = ex.concatenate([two.dwell(0.123), two.dwell(0.377)])
+    for name in ("time", "displacement", "velocity", "acceleration", "frequency"):
+        assert_close(getattr(split, name), getattr(whole, name), atol=1e-15 * (1 + amp * 1e5),
+                     quantity=f"{name} of split blocks")
+    phase0 = two.phase
+    glide = two.glide(40.0, 0.2)
+    assert two.phase - phase0 == pytest.approx(2 * np.pi * 0.2 * 25.0, rel=1e-13), "glide phase"
+    assert_close(glide.frequency[[0]], 10.0, atol=1e-12, quantity="glide start frequency")
+    assert two.frequency == 40.0 and two.time == pytest.approx(0.7, abs=1e-15)
+    after = two.dwell(0.1)
+    assert_close(after.frequency, 40.0, atol=0.0, quantity="frequency after the glide")
+    assert after.time[0] == pytest.approx(0.7, abs=dt), "blocks continue the sample grid"
+
+
 def test_stepped_sine_steps_and_measure_windows():
-    freqs, dt, acc = np.array([5.0, 12.5, 40.0]), 1e-4, 2.0
+    freqs, dt, acc, tr = np.array([5.0, 12.5, 40.0]), 1e-4, 2.0, 0.03
     s = ex.stepped_sine(freqs, dt, acc, amplitude_kind="acceleration",
-                        settle_cycles=6, measure_cycles=10, ramp_cycles=3)
+                        settle_cycles=6, measure_cycles=10, ramp_cycles=3, transition_s=tr)
     e = s.excitation
     assert_close(s.step_frequency, freqs, quantity="step frequencies")
+    dwell_start = 0.0
     for k, f in enumerate(freqs):
         start, stop = s.measure_slices[k]
         t = e.time[start:stop]
+        assert t[0] == pytest.approx(dwell_start + 6 / f, abs=dt), f"window {k} start [s]"
         assert (stop - start) * dt * f == pytest.approx(10, abs=2 * dt * f), \
             f"measure window length of step {k} [cycles]"
         assert_close(e.frequency[start:stop], f, quantity=f"frequency of step {k}")
-        # Steady part: an exact sine restarted at phase 0 on the step's first sample.
-        step_start = e.time[np.flatnonzero(e.frequency == f)[0]]
+        # Steady part: a sine of constant amplitude at f (phase carried over from before).
         omega, amp = 2 * np.pi * f, acc / (2 * np.pi * f) ** 2
-        phase = omega * (t - step_start)
-        assert_close(e.displacement[start:stop], amp * np.sin(phase), atol=1e-12 * amp,
-                     quantity=f"displacement in measure window {k}")
-        assert_close(e.velocity[start:stop], amp * omega * np.cos(phase),
-                     atol=1e-12 * amp * omega, quantity=f"velocity in measure window {k}")
-        assert_close(e.acceleration[start:stop], -acc * np.sin(phase), atol=1e-12 * acc,
-                     quantity=f"acceleration in measure window {k}")
-        assert t[0] >= step_start + 6 / f - 1e-12, f"window {k} starts before settling"
+        x, v, a = (getattr(e, n)[start:stop] for n in ("displacement", "velocity", "acceleration"))
+        assert_close(np.hypot(x, v / omega), amp, rtol=1e-12, quantity=f"amplitude in window {k}")
+        assert_close(a, -omega**2 * x, atol=1e-12 * acc, quantity=f"acceleration in window {k}")
+        dwell_start += 16 / f + tr
 
 
-def test_stepped_sine_derivatives_and_rest_between_steps():
+def test_stepped_sine_derivatives_through_transitions_and_start_at_rest():
     dt = 1e-5
-    s = ex.stepped_sine([10.0, 20.0], dt, 1e-3, settle_cycles=3, measure_cycles=2,
-                        ramp_cycles=2)
+    s = ex.stepped_sine([10.0, 20.0, 13.0], dt, 1e-3, settle_cycles=3, measure_cycles=2,
+                        ramp_cycles=2, transition_s=0.04)
     e = s.excitation
-    a_scale = np.abs(e.acceleration).max()
     assert_close(second_difference(e.displacement, dt), e.acceleration[1:-1],
-                 atol=1e-5 * a_scale, quantity="stepped sine acceleration")
+                 atol=1e-5 * np.abs(e.acceleration).max(), quantity="stepped sine acceleration")
     assert_close(central_difference(e.displacement, dt), e.velocity[1:-1],
                  atol=1e-5 * np.abs(e.velocity).max(), quantity="stepped sine velocity")
-    boundary = np.flatnonzero(np.diff(e.frequency) != 0)
-    for name, values in (("displacement", e.displacement), ("velocity", e.velocity),
-                         ("acceleration", e.acceleration)):
-        assert_close(values[[0, -1]], 0.0, atol=1e-9 * np.abs(values).max(),
-                     quantity=f"{name} at record ends")
-        assert_close(values[boundary], 0.0, atol=1e-6 * np.abs(values).max(),
-                     quantity=f"{name} between steps")
+    assert_close(central_difference(e.velocity, dt), e.acceleration[1:-1],
+                 atol=1e-5 * np.abs(e.acceleration).max(), quantity="stepped sine jerk-free")
+    for name in ("displacement", "velocity", "acceleration"):
+        assert getattr(e, name)[0] == 0.0, f"{name} at t = 0"
+    assert np.all(np.abs(np.diff(e.frequency)) < 20.0 * dt / 0.04 * 2), \
+        "the frequency changes smoothly (no jump between steps)"
 
 
 # ------------------------------------------------------------------------ validation
@@ -272,7 +302,7 @@ def test_sweep_keyword_validation_messages(keyword, value, pattern):
     (dict(frequencies=[10.0, -1.0]), r"frequencies must be .* > 0 Hz"),
     (dict(frequencies=[10.0, 6000.0]), r"frequencies must be below the Nyquist .*6000\.0"),
     (dict(measure_cycles=0), r"measure_cycles must be an integer >= 1, got 0"),
-    (dict(settle_cycles=2, ramp_cycles=3), r"ramp_cycles must be <= settle_cycles = 2"),
+    (dict(settle_cycles=2, ramp_cycles=3), r"ramp_cycles must be <= the first step.s settle_cycles = 2"),
     (dict(dt=-1e-4), r"dt must be a finite number > 0, got -0\.0001"),
 ])
 def test_stepped_sine_validation_messages(kwargs, pattern):

@@ -219,9 +219,9 @@ def test_fundamental_of_several_records():
 
 
 def test_stepped_sine_frf_is_exact_for_fir_in_steady_state():
-    """Each measure window starts >= 7 cycles (>= 33 ms) after the ramp-up ends, longer
-    than the 4 ms memory of the 41-tap FIR at dt = 1e-4 s, and ends before the ramp-down;
-    so the output there is exactly the steady sine |H| A sin(omega t + angle H)."""
+    """Each measure window starts >= 7 cycles (>= 33 ms) after the ramp-up or the frequency
+    glide ends, longer than the 4 ms memory of the 41-tap FIR at dt = 1e-4 s; so the output
+    there is exactly the steady sine |H| A sin(omega t + angle H)."""
     dt = 1e-4
     stepped = ex.stepped_sine([5.0, 17.3, 60.0, 210.0], dt, 1e-3, settle_cycles=10,
                               measure_cycles=10, ramp_cycles=3)

@@ -207,17 +207,21 @@ def _assert_same(a, b):
 def test_stepped_zero_fill_equals_linear_steady_state(tmp_path, cache, design):
     """A stepped sine through the FMU at zero fill: the fundamentals' ratio is the linear
     model's steady-state transmissibility (amplitude within 0.5 %, phase within 0.5 deg)
-    below, at and above the suspension modes (zeta = 0.05 so that 1 s settles them)."""
+    below, at and above the suspension modes (zeta = 0.05). The least settle (0.1 s) is
+    the decay time 1/(zeta w) at 30 Hz: the dwell rule (tolerance 0.2 %) decides how long
+    each step takes."""
     from mgsp_core.linear import transmissibility
     from mgsp_core.modal import reduced_model
 
     s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rz"), excitation="stepped",
-                      frequencies_hz=(10.0, 30.4, 90.0), settle_s=1.0, measure_s=0.1,
-                      output_interval_s=2e-5, amplitude_m=1e-4, amplitude_rad=1e-3,
-                      parameters={"structural_damping_ratio": 0.05}, jobs=1).validated()
+                      frequencies_hz=(10.0, 30.4, 90.0), settle_s=0.1, measure_s=0.1,
+                      settle_tolerance=0.002, output_interval_s=2e-5, amplitude_m=1e-4,
+                      amplitude_rad=1e-3, parameters={"structural_damping_ratio": 0.05},
+                      jobs=1).validated()
     ds = assemble(run_sweep(s, tmp_path, cache_dir=cache, progress=False), s)
     np.testing.assert_array_equal(ds["frequency"].values, s.frequencies_hz)
-    assert np.isnan(ds["coherence"].values).all(), "no coherence for one window per step"
+    assert np.isnan(ds["coherence"].values).all(), "no coherence for a stepped sine"
+    assert ds["step_settled"].values.all(), "every step settles at zeta = 0.05"
     rm = reduced_model(dataclasses.replace(
         design, structure=dataclasses.replace(design.structure, damping_ratio=0.05)))
     ref = transmissibility(rm, np.asarray(s.frequencies_hz))
@@ -228,3 +232,35 @@ def test_stepped_zero_fill_equals_linear_steady_state(tmp_path, cache, design):
         np.testing.assert_allclose(np.degrees(np.angle(h / r)), 0.0, atol=0.5,
                                    err_msg=f"phase {axis}/{axis} [deg]")
     assert "stepped sine, 3 steps 10-90 Hz" in ds.attrs["excitation"]
+
+
+@pytest.mark.fmu
+def test_stepping_master_equals_fmpy_simulate(cache):
+    """FmuMaster.stepper (the stepped sine's own master loop) drives the FMU as
+    fmpy.simulate_fmu does: with a fixed dwell its record equals simulate_fmu's run of the
+    same signal to round-off (simulate_fmu interpolates its input table at each
+    communication point, which moves the samples by an ulp; the stepper sets them)."""
+    from harness.excitation import stepped_sine
+    from harness.master import FmuMaster, base_motion_input, ensure_fmu
+    from harness.stepped import DwellRule, measure_stepped
+
+    h, freqs, amp = 2e-5, np.array([20.0, 45.0]), 1e-4
+    outputs = ["payload_z", "payload_x", "base_fz"]
+    params = {"fill_fraction": 0.0, "structural_damping_ratio": 0.02}
+    with FmuMaster(ensure_fmu(cache)) as m:
+        advance, y0 = m.stepper(["base_z", "base_vz", "base_az"], outputs, h, params)
+        rule = DwellRule(np.array([4, 6]), np.array([3, 5]), 0.0, 1.0, 0.03, 2)
+        rec = measure_stepped(advance, y0, freqs, h, amp, rule, [0])
+        open_loop = stepped_sine(freqs, h, amp, settle_cycles=[4, 6], measure_cycles=[3, 5],
+                                 ramp_cycles=2, transition_s=0.03)
+        for name in ("time", "displacement", "velocity", "acceleration"):
+            np.testing.assert_array_equal(getattr(rec.excitation, name),
+                                          getattr(open_loop.excitation, name), err_msg=name)
+        np.testing.assert_array_equal(rec.measure_slices, open_loop.measure_slices)
+        ref = m.run(base_motion_input("z", open_loop.excitation), outputs, h, params,
+                    stop_time=float(open_loop.excitation.time[-1]))
+    n = rec.excitation.time.size
+    for k, name in enumerate(outputs):
+        scale = np.abs(ref.outputs[name]).max()
+        np.testing.assert_allclose(rec.outputs[k], ref.outputs[name][:n], rtol=0, atol=1e-12 * scale,
+                                   err_msg=name)
