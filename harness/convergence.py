@@ -104,18 +104,18 @@ def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=No
     Returns
     -------
     xarray.Dataset
-        ``peak`` and ``peak_frequency_hz`` (dims ``variant, fill, input``), ``wall_time_s``
+        ``peak``, ``peak_frequency_hz`` and ``peak_settled`` (dims ``variant, fill, input``), ``wall_time_s``
         (sum of the variant's case times) and the settings of each variant in ``attrs``.
     """
     import xarray as xr
 
-    from .results import assemble, peak_amplification
+    from .results import assemble, peak_amplification, peak_settled
     from .sweep import run_sweep
 
     names = ["base"] + check_variants(variants if variants is not None else VARIANTS)
     all_settings = variant_settings(base)
     out_dir = Path(out_dir)
-    peaks, freqs, walls, elapsed = [], [], [], []
+    peaks, freqs, settled, walls, elapsed = [], [], [], [], []
     for n in names:
         s = all_settings[n]
         t0 = time.perf_counter()
@@ -127,11 +127,16 @@ def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=No
                                for f in s.fills]))
         freqs.append(np.array([[float(fpk.sel(fill=f, input=i, output=i)) for i in s.inputs]
                                for f in s.fills]))
+        ok = peak_settled(ds)
+        settled.append(np.array([[bool(ok.sel(fill=f, input=i, output=i)) for i in s.inputs]
+                                 for f in s.fills]))
         walls.append(float(ds["wall_time_s"].sum()))
     res = xr.Dataset(
         {"peak": (("variant", "fill", "input"), np.array(peaks), {"units": "1",
                   "long_name": "peak amplification of the direct pair"}),
          "peak_frequency_hz": (("variant", "fill", "input"), np.array(freqs), {"units": "Hz"}),
+         "peak_settled": (("variant", "fill", "input"), np.array(settled), {
+             "long_name": "the step of the peak settled (always true for a swept sine)"}),
          "wall_time_s": (("variant",), np.array(walls), {"long_name": "sum of case wall times"}),
          "elapsed_s": (("variant",), np.array(elapsed), {"long_name": "wall time of the run"})},
         coords={"variant": names, "fill": list(base.fills), "input": list(base.inputs)})
@@ -151,6 +156,7 @@ def convergence_table(res, bound: float = 0.05) -> str:
         for i in res["input"].values:
             b = float(res["peak"].sel(variant="base", fill=f, input=i))
             fb = float(res["peak_frequency_hz"].sel(variant="base", fill=f, input=i))
+            mark = {n: "" if _settled(res, n, f, i) else "‡" for n in names}
             cells = []
             for n in names[1:]:
                 rel = float(res["peak"].sel(variant=n, fill=f, input=i)) / b - 1.0
@@ -159,8 +165,8 @@ def convergence_table(res, bound: float = 0.05) -> str:
                         spread = max(spread, abs(rel))
                     else:
                         worst = max(worst, abs(rel))
-                cells.append(f"{100 * rel:+.1f} %" + (" **>**" if abs(rel) >= bound else ""))
-            rows.append(f"| {100 * float(f):g} % | {LABEL[i]}/{LABEL[i]} | {b:.3g} @ {fb:.1f} Hz | "
+                cells.append(f"{100 * rel:+.1f} %{mark[n]}" + (" **>**" if abs(rel) >= bound else ""))
+            rows.append(f"| {100 * float(f):g} % | {LABEL[i]}/{LABEL[i]} | {b:.3g} @ {fb:.1f} Hz{mark['base']} | "
                         + " | ".join(cells) + " |")
     rows.append("")
     rows.append("Wall time (sum of case times) per run: " + ", ".join(
@@ -171,6 +177,17 @@ def convergence_table(res, bound: float = 0.05) -> str:
     if any(n in REFERENCE_VARIANTS for n in names):
         rows.append(f"Largest change from another packing seed alone: {100 * spread:.1f} % (the "
                     f"run-to-run spread the fidelity changes are to be read against).")
+    if "peak_settled" in res and not bool(
+            res["peak_settled"].sel(fill=[f for f in res["fill"].values if f > 0]).all()):
+        rows.append("‡ the peak's step did not settle within the longest dwell (a stepped sine): its "
+                    "value is the last estimate, not a steady state.")
     rows.append("Zero-fill peaks, if listed, are not judged: the mode is barely damped "
                 "(zeta = 1/600) and the linear reference gives them exactly.")
     return "\n".join(rows)
+
+
+def _settled(res, variant, fill, axis) -> bool:
+    """The peak's step settled (True where the Dataset predates the flag)."""
+    if "peak_settled" not in res:
+        return True
+    return bool(res["peak_settled"].sel(variant=variant, fill=fill, input=axis))

@@ -119,6 +119,25 @@ def peak_amplification(ds):
     return mag.max("frequency"), mag.idxmax("frequency")
 
 
+def peak_settled(ds):
+    """Whether the step at each peak settled (a stepped sine; True for a swept sine).
+
+    Returns
+    -------
+    xarray.DataArray of bool, dims ``(*grid, fill, input, output)``
+    """
+    _, f_peak = peak_amplification(ds)
+    if "step_settled" not in ds:
+        return _full_like(f_peak, True)
+    return ds["step_settled"].sel(frequency=f_peak).astype(bool).drop_vars("frequency")
+
+
+def _full_like(a, value):
+    import xarray as xr
+
+    return xr.full_like(a, value, dtype=bool)
+
+
 def _fmt(v):
     if v is None or not np.isfinite(v):
         return "n/a"
@@ -138,18 +157,22 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
     peak, f_peak = peak_amplification(ds)
     sel = {g: (grid_point or {}).get(g, ds[g].values[0]) for g in peak.dims
            if g not in ("fill", "input", "output")}
-    peak, f_peak = peak.sel(sel), f_peak.sel(sel)
+    peak, f_peak, settled = peak.sel(sel), f_peak.sel(sel), peak_settled(ds).sel(sel)
     fills = [float(f) for f in ds["fill"].values]
     head = ["pair (fig.)"] + [f"{100 * f:g} %" for f in fills] + [
         "ours 25→93 %", "paper 25 %", "paper 93 %", "paper 25→93 %"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     inputs = set(ds["input"].values)
+    unsettled = False
     for i, o in PAPER_PAIRS:
         if i not in inputs:
             continue
         vals = [float(peak.sel(input=i, output=o, fill=f)) for f in fills]
         fr = [float(f_peak.sel(input=i, output=o, fill=f)) for f in fills]
-        cells = [f"{_fmt(v)} @ {x:.0f} Hz" for v, x in zip(vals, fr)]
+        ok = [bool(settled.sel(input=i, output=o, fill=f)) for f in fills]
+        cells = [f"{_fmt(v)} @ {x:.0f} Hz" + ("" if good or f == 0.0 else "‡")
+                 for v, x, good, f in zip(vals, fr, ok, fills)]
+        unsettled |= not all(good for good, f in zip(ok, fills) if f > 0.0)
         ours = "n/a"
         if 0.25 in fills and 0.93 in fills:
             a, b = vals[fills.index(0.25)], vals[fills.index(0.93)]
@@ -161,10 +184,13 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
     rows.append("")
     rows.append("Peak |H| = largest transmissibility magnitude in the sweep band (m/m or rad/rad), "
                 "with its frequency. * the paper's 298.5 for θZ/θZ is without particles, not at 25 %.")
+    if unsettled:
+        rows.append("‡ the step of this peak did not settle within the longest dwell: the value is "
+                    "the last estimate, not a steady state (`step_drift` says how far it still moved).")
     if "step_settled" in ds:
-        settled = ds["step_settled"].sel(sel)
+        steps = ds["step_settled"].sel(sel)
         for f in fills:
-            s = settled.sel(fill=f)
+            s = steps.sel(fill=f)
             if not bool(s.all()):
                 rows.append(f"At {100 * f:g} % fill {int((~s).sum())} of {s.size} steps (inputs x steps) did "
                             f"not settle within the longest dwell; `step_settled`, `step_uncertainty` and "

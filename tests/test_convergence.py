@@ -68,6 +68,15 @@ def test_table_judges_changes_with_particles_only():
     assert "-6.0 % **>**" in bad and "NOT met" in bad
     assert "fidelity variants: 6.0 %" in bad, "the seed is a reference, not a fidelity change"
     assert "another packing seed alone: 10.0 %" in bad
+    assert "‡" not in bad
+
+
+def test_table_marks_a_peak_whose_step_did_not_settle():
+    res = _peaks({"base": [[300.0], [10.0]], "duration_x2": [[300.0], [10.2]]})
+    res["peak_settled"] = (("variant", "fill", "input"), np.array([[[False], [True]], [[False], [False]]]))
+    text = convergence_table(res)
+    assert "| 50 % | Z/Z | 10 @ 30.0 Hz | +2.0 %‡ |" in text, "only the unsettled particle run is marked"
+    assert "did not settle within the longest dwell" in text
 
 
 def test_cli_rejects_unknown_variant(capsys, tmp_path):

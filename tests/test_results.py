@@ -100,6 +100,23 @@ def test_summary_table_beside_paper(ds):
     assert "The 0 % column is not a steady state" in summary_table(stepped)
 
 
+def test_summary_table_marks_unsettled_peaks(ds):
+    """A stepped sine's peak whose step did not settle carries a mark and a note."""
+    import xarray as xr
+
+    stepped = ds.copy()
+    settled = xr.ones_like(ds["H"].isel(output=0), dtype=bool).drop_vars("output")
+    _, f_peak = peak_amplification(ds)
+    f_zz = float(f_peak.sel(seed=0, fill=0.25, input="z", output="z"))
+    settled.loc[dict(seed=0, fill=0.25, input="z", frequency=f_zz)] = False
+    stepped["step_settled"] = settled
+    text = summary_table(stepped)
+    zz = next(line for line in text.splitlines() if line.startswith("| Z/Z (3)"))
+    assert zz.count("‡") == 1 and "Hz‡" in zz.split("|")[3], "the 25 % Z/Z cell is marked"
+    assert "did not settle within the longest dwell" in text
+    assert "‡" not in summary_table(ds), "nothing is marked without unsettled steps"
+
+
 def test_figures_compute_then_plot(ds, tmp_path):
     d = figure_data(ds, "rx", "ry")
     assert d.figure == 10 and set(d.magnitude) == {0.0, 0.25, 0.5, 0.75, 0.93}
