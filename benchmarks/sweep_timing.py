@@ -29,14 +29,21 @@ def report(out: Path) -> None:
     for g in [d for d in wall.dims if d not in ("fill", "input")]:
         wall = wall.sum(g)
     total = float(wall.sum())
-    simulated = float(ds["simulated_s"].max())
+    simulated = ds["simulated_s"]
     print(f"preset {s['preset']}: {wall.size} cases, sum of case wall times {total:.0f} s "
-          f"({s['jobs']} local workers), {simulated:.3g} s simulated per case")
+          f"({s['jobs']} local workers), {float(simulated.min()):.3g}-{float(simulated.max()):.3g} s "
+          f"simulated per case")
+    print("case wall time [s]")
     print("fill    " + "".join(f"{i:>9}" for i in wall["input"].values) + "     share")
     for f in wall["fill"].values:
         row = wall.sel(fill=f)
         print(f"{100 * float(f):5.0f} % " + "".join(f"{float(v):9.1f}" for v in row.values)
               + f"   {100 * float(row.sum()) / total:6.1f} %")
+    for g in [d for d in simulated.dims if d not in ("fill", "input")]:
+        simulated = simulated.max(g)
+    print("simulated time per case [s] (a stepped sine dwells until steady)")
+    for f in simulated["fill"].values:
+        print(f"{100 * float(f):5.0f} % " + "".join(f"{float(v):9.1f}" for v in simulated.sel(fill=f).values))
 
 
 def main(argv=None) -> int:

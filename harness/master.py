@@ -179,16 +179,8 @@ class FmuMaster:
 
         from fmpy import simulate_fmu
 
-        unknown = [n for n in list(outputs) + list(parameters or {}) if n not in self.variables]
-        if unknown:
-            raise ValueError(f"not variables of the FMU: {unknown}")
-        if not (output_interval > 0 and np.isfinite(output_interval)):
-            raise ValueError(f"output_interval must be a finite number > 0 s, got {output_interval!r}")
+        start = self._start_values(outputs, parameters, output_interval)
         t_stop = float(input_signal["time"][-1]) if stop_time is None else float(stop_time)
-        start = {}
-        for k, v in (parameters or {}).items():
-            kind = self.variables[k].type
-            start[k] = int(v) if kind == "Integer" else (str(v) if kind == "String" else float(v))
         t0 = _time.perf_counter()
         instance = self._fresh_instance()
         res = simulate_fmu(self.unzip_dir, model_description=self.model_description,
@@ -228,15 +220,7 @@ class FmuMaster:
         """
         from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
 
-        unknown = [n for n in list(inputs) + list(outputs) + list(parameters or {}) if n not in self.variables]
-        if unknown:
-            raise ValueError(f"not variables of the FMU: {unknown}")
-        if not (output_interval > 0 and np.isfinite(output_interval)):
-            raise ValueError(f"output_interval must be a finite number > 0 s, got {output_interval!r}")
-        start = {}
-        for k, v in (parameters or {}).items():
-            kind = self.variables[k].type
-            start[k] = int(v) if kind == "Integer" else (str(v) if kind == "String" else float(v))
+        start = self._start_values(list(inputs) + list(outputs), parameters, output_interval)
         fmu = self._fresh_instance()
         fmu.setupExperiment(startTime=0.0)
         start = apply_start_values(fmu, self.model_description, start, settable=settable_in_instantiated)
@@ -262,6 +246,20 @@ class FmuMaster:
             return y
 
         return advance, np.array(fmu.getReal(out_vr), dtype=float)
+
+    def _start_values(self, names, parameters, output_interval) -> dict:
+        """Parameter start values typed as the FMU declares them, after checking that every
+        name is a variable and the communication step is valid."""
+        unknown = [n for n in list(names) + list(parameters or {}) if n not in self.variables]
+        if unknown:
+            raise ValueError(f"not variables of the FMU: {unknown}")
+        if not (output_interval > 0 and np.isfinite(output_interval)):
+            raise ValueError(f"output_interval must be a finite number > 0 s, got {output_interval!r}")
+        start = {}
+        for k, v in (parameters or {}).items():
+            kind = self.variables[k].type
+            start[k] = int(v) if kind == "Integer" else (str(v) if kind == "String" else float(v))
+        return start
 
     def close(self) -> None:
         """Free the instance and remove an extraction made by this object."""

@@ -5,8 +5,9 @@
 
 Base Z input at 1e-4 m through the FMU (7 representative cells, particle modulus 6e7 Pa,
 communication step 2e-5 s), fills 25 % and 93 %: the paper's linear sweep 5-300 Hz in
-T = 4, 8, 16, 32 s with a 1 s tail, and a stepped sine of 11 steps over the resonance
-(30 settle + 10 measure cycles each). The records are kept (``OUT/*.npz``); the report
+T = 4, 8, 16, 32 s with a 1 s tail, and a fixed-dwell stepped sine of 11 steps over the
+resonance (30 settle + 10 measure cycles each; phase-continuous since the stepped sine
+became so: the table in docs/harness.md was measured when each step restarted from rest). The records are kept (``OUT/*.npz``); the report
 gives the Z/Z peak in 20-40 Hz by four estimates: H1 with tfestimate defaults, H1 over the
 full record, a phase-locked least-squares fit to the sweep's own phase over 6-cycle windows
 (a tracking filter, as a sine-sweep shaker controller uses), and the stepped sine's

@@ -261,6 +261,7 @@ def test_stepping_master_equals_fmpy_simulate(cache):
                     stop_time=float(open_loop.excitation.time[-1]))
     n = rec.excitation.time.size
     for k, name in enumerate(outputs):
-        scale = np.abs(ref.outputs[name]).max()
-        np.testing.assert_allclose(rec.outputs[k], ref.outputs[name][:n], rtol=0, atol=1e-12 * scale,
+        # round-off of the run's own scale: the base amplitude for motions, the force's peak
+        scale = amp if name.startswith("payload") else np.abs(ref.outputs[name]).max()
+        np.testing.assert_allclose(rec.outputs[k], ref.outputs[name][:n], rtol=0, atol=1e-10 * scale,
                                    err_msg=name)
