@@ -32,6 +32,8 @@ class FigureData:
     title : str
     figure : int
         The paper's figure number.
+    settled : dict of float -> ndarray of bool, shape (n_f,)
+        Per fill, whether each step settled (a stepped sine; empty for a swept sine).
     """
 
     input: str
@@ -40,17 +42,22 @@ class FigureData:
     magnitude: dict
     title: str
     figure: int
+    settled: dict
 
 
 def figure_data(ds, input_axis: str, output_axis: str, grid_point: dict | None = None) -> FigureData:
     """The curves of the pair (input_axis -> output_axis) from a results Dataset."""
     h = ds["H"].sel(input=input_axis, output=output_axis)
-    for g in [d for d in h.dims if d not in ("fill", "frequency")]:
-        h = h.sel({g: (grid_point or {}).get(g, h[g].values[0])})
+    grid = {g: (grid_point or {}).get(g, h[g].values[0]) for g in h.dims if g not in ("fill", "frequency")}
+    h = h.sel(grid)
     mags = {float(f): np.abs(h.sel(fill=f).values) for f in ds["fill"].values}
+    settled = {}
+    if "step_settled" in ds:
+        ok = ds["step_settled"].sel(input=input_axis, **grid)
+        settled = {float(f): ok.sel(fill=f).values.astype(bool) for f in ds["fill"].values}
     fig = PAPER_FIGURE.get((input_axis, output_axis), 0)
     title = f"|{LABEL[output_axis]}/{LABEL[input_axis]}|: base {LABEL[input_axis]} input, payload CM {LABEL[output_axis]}"
-    return FigureData(input_axis, output_axis, ds["frequency"].values, mags, title, fig)
+    return FigureData(input_axis, output_axis, ds["frequency"].values, mags, title, fig, settled)
 
 
 def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_label: str = "no particles") -> Path:
@@ -62,9 +69,15 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_labe
 
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
     marker = "o" if data.frequency.size <= 100 else None  # stepped sines: show the steps
+    open_label = "open marker: step not settled"
     for fill, mag in data.magnitude.items():
-        ax.semilogy(data.frequency, mag, lw=1.1, marker=marker, ms=3,
-                    label=zero_fill_label if fill == 0 else f"{100 * fill:g} % fill")
+        (line,) = ax.semilogy(data.frequency, mag, lw=1.1, marker=marker, ms=3,
+                              label=zero_fill_label if fill == 0 else f"{100 * fill:g} % fill")
+        bad = ~data.settled[fill] if fill in data.settled else np.zeros(mag.size, dtype=bool)
+        if bad.any() and fill > 0:
+            ax.semilogy(data.frequency[bad], mag[bad], ls="none", marker="o", ms=5, mfc="white",
+                        mec=line.get_color(), label=open_label)
+            open_label = None
     ax.set_xlabel("frequency [Hz]")
     unit = "rad/rad" if data.input.startswith("r") else "m/m"
     ax.set_ylabel(f"|{LABEL[data.output]}/{LABEL[data.input]}| [{unit}]")

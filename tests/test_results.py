@@ -6,7 +6,7 @@ import csv
 import numpy as np
 import pytest
 
-from harness.figures import figure_data, paper_figures
+from harness.figures import figure_data, paper_figures, plot_pair
 from harness.presets import SweepSettings
 from harness.results import (PAPER_PAIRS, PAPER_PEAKS, assemble, peak_amplification, read_netcdf,
                              summary_table, write_all)
@@ -121,6 +121,14 @@ def test_figures_compute_then_plot(ds, tmp_path):
     d = figure_data(ds, "rx", "ry")
     assert d.figure == 10 and set(d.magnitude) == {0.0, 0.25, 0.5, 0.75, 0.93}
     assert d.magnitude[0.5].shape == F.shape
+    assert d.settled == {}, "a swept sine has no steps"
     paths = paper_figures(ds, tmp_path)
     assert len(paths) == 12 and all(p.stat().st_size > 10_000 for p in paths)
     assert paths[0].name == "fig03_z_over_z.png"
+    stepped = ds.copy()
+    settled = np.ones(ds["H"].isel(output=0).shape, dtype=bool)
+    settled[0, 1, 1, 7] = False  # seed 0, 25 % fill, input z, one frequency
+    stepped["step_settled"] = (("seed", "fill", "input", "frequency"), settled)
+    d = figure_data(stepped, "z", "z")
+    assert np.flatnonzero(~d.settled[0.25]).tolist() == [7] and d.settled[0.93].all()
+    assert plot_pair(d, tmp_path / "stepped.png").stat().st_size > 10_000
