@@ -67,11 +67,11 @@ class SweepSettings:
         `sweep_duration_s`, then `tail_s` of ring-down, FRFs by `estimator`.
         ``"stepped"``: a phase-continuous stepped sine at `frequencies_hz`
         (:mod:`harness.stepped`): each step settles for at least `settle_s`, then windows of
-        `measure_s` are measured until two consecutive ones agree within `settle_tolerance`
-        or the step has dwelt `max_dwell_s`; the frequency glides to the next step over
-        `transition_s`. FRF = ratio of the fundamentals in the last window (the steady-state
-        response at the base amplitude, the well-defined FRF of the amplitude-dependent
-        particle damper).
+        `measure_s` are measured until the estimate's standard error and drift are within
+        `settle_tolerance` or the step has dwelt `max_dwell_s`; the frequency glides to the
+        next step over `transition_s`. FRF = ratio of the fundamentals over the second half
+        of the step's windows (the steady-state response at the base amplitude, the
+        well-defined FRF of the amplitude-dependent particle damper).
     f_start, f_end : float
         Sweep start and end frequency [Hz] (swept).
     sweep_duration_s : float
@@ -84,9 +84,10 @@ class SweepSettings:
         Least settle time of a step and length of its measure windows [s] (stepped; each
         rounded up to whole cycles, at least 3).
     settle_tolerance : float
-        Relative change of the step's transmissibilities (the input's three payload axes)
-        between consecutive windows at which a step counts as settled [-] (stepped);
-        0 = one window per step after `settle_s` (fixed dwell).
+        Bound on the relative standard error and the drift of a step's estimate of the
+        transmissibilities of the input's three payload axes, at which the step counts as
+        settled [-] (stepped; see :mod:`harness.stepped`); 0 = one window per step after
+        `settle_s` (fixed dwell).
     max_dwell_s : float
         Longest dwell of a step, settle included [s] (stepped); a step that reaches it is
         reported as not settled (results variable ``step_settled``).

@@ -126,16 +126,12 @@ def peak_settled(ds):
     -------
     xarray.DataArray of bool, dims ``(*grid, fill, input, output)``
     """
-    _, f_peak = peak_amplification(ds)
-    if "step_settled" not in ds:
-        return _full_like(f_peak, True)
-    return ds["step_settled"].sel(frequency=f_peak).astype(bool).drop_vars("frequency")
-
-
-def _full_like(a, value):
     import xarray as xr
 
-    return xr.full_like(a, value, dtype=bool)
+    _, f_peak = peak_amplification(ds)
+    if "step_settled" not in ds:
+        return xr.full_like(f_peak, True, dtype=bool)
+    return ds["step_settled"].sel(frequency=f_peak).astype(bool).drop_vars("frequency")
 
 
 def _fmt(v):

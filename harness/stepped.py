@@ -106,8 +106,8 @@ class SteppedRecord:
     dwell_s: np.ndarray
 
 
-#: fewest windows of a step with a tolerance > 0, and the drift bound in tolerances
-MIN_WINDOWS, DRIFT_FACTOR = 4, 1.0
+#: fewest windows of a step with a tolerance > 0
+MIN_WINDOWS = 4
 
 
 def window_statistics(h):
@@ -208,8 +208,7 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
                 first, settled[k] = 0, True
                 break
             first, uncertainty[k], drift[k] = window_statistics(np.array(h))
-            if len(h) >= MIN_WINDOWS and uncertainty[k] <= rule.tolerance \
-                    and drift[k] <= DRIFT_FACTOR * rule.tolerance:
+            if len(h) >= MIN_WINDOWS and uncertainty[k] <= rule.tolerance and drift[k] <= rule.tolerance:
                 settled[k] = True
                 break
             if len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12):

@@ -163,7 +163,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
         est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices)
         freq, H = est.frequency, est.H
-        coherence = np.full(H.shape, np.nan)  # not defined for one window per step
+        coherence = np.full(H.shape, np.nan)  # not defined for a fitted fundamental
         nperseg = nfft = 0
         simulated = float(ex.time[-1])
         extra = {"step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
@@ -212,8 +212,9 @@ def load_case(path: Path) -> dict:
 # ---------------------------------------------------------------- the sweep
 
 def _cost(case: Case) -> float:
-    """Rough relative cost (particle count ~ fill; every case simulates the same record) to
-    start the slowest cases first."""
+    """Rough relative cost (particle count ~ fill) to start the slowest cases first; a
+    swept sine's record is the same for every case, a stepped sine's length is not known
+    before it runs."""
     return 0.02 + case.fill
 
 
