@@ -336,17 +336,18 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: the paper preset: the steady-state transmissibility at the quick preset's base amplitude,
 #: by a phase-continuous stepped sine over the paper's 5-300 Hz (every 0.5 Hz over the
 #: suspension modes) that dwells at each step until the estimate's standard error and drift
-#: are within 2 % (at least 0.2 s, at most 8 s; 0.1 s windows), with 7 representative cells
-#: and the particle modulus softened to 6e7 Pa. The convergence study (docs/harness.md) finds
-#: the modulus, the DEM step and the dwell converged within 4.3 % for the rotations, but not
-#: the 7 cells for the rotations at 25 % fill (doubling them: +10 % thetaX, +21 % thetaZ). A
-#: swept sine's H1 is not converged at affordable sweep rates for the particle damper (its
-#: peaks fall as the sweep slows).
+#: are within 2 % (at least 0.2 s, at most 8 s; 0.1 s windows), with 14 representative cells
+#: and the particle modulus softened to 6e7 Pa. 14 cells, not 7: with 7 the rotations at 25 %
+#: fill were not converged (doubling them moved thetaX by +10 % and thetaZ by +21 %; a
+#: rotation moves a cell in proportion to its radius, and 7 cells sample that too coarsely).
+#: The convergence study of this preset is in docs/harness.md. A swept sine's H1 is not
+#: converged at affordable sweep rates for the particle damper (its peaks fall as the sweep
+#: slows).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=2e-5, amplitude_m=1e-4,
                       amplitude_rad=1e-3,
-                      parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
+                      parameters={"representative_cells": 14, "particle_youngs_modulus": 6e7})
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 
