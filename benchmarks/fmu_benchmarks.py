@@ -105,15 +105,15 @@ def step_overhead(fmu: Path, repeats: int, n: int = 20000) -> dict:
 
 def particle_throughput(fmu: Path, fill: float, cells: int, repeats: int, n_steps: int = 50) -> dict:
     """Particle-steps per second inside the FMU (coupled, through fmpy) and of the bare DEM kernel
-    (mgsp_core.dem_kernels.shake_run) on a bed of the same design, fill and cells."""
+    (mgsp_core.particles.kernels.shake_run) on a bed of the same design, fill and cells."""
     import dataclasses
 
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from mgsp_core import dem_kernels as dk
+    from mgsp_core.particles import kernels as dk
     from mgsp_core.config import default_design
-    from mgsp_core.dem import bed_from_design
+    from mgsp_core.particles.bed import bed_from_design
 
     md = read_model_description(fmu)
     d = extract(fmu)

@@ -8,42 +8,24 @@ that ``fmpy.validation.validate_fmu`` finds no problem.
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from mgsp_core.interface import unit_of
+
 SLAVE = Path(__file__).resolve().parent / "mgsp_isolator_fmu.py"
 
-_UNIT_OF = {
-    "m": ("m", {"m": "1"}), "m/s": ("m/s", {"m": "1", "s": "-1"}), "m/s2": ("m/s2", {"m": "1", "s": "-2"}),
-    "rad": ("rad", {"rad": "1"}), "rad/s": ("rad/s", {"rad": "1", "s": "-1"}),
-    "rad/s2": ("rad/s2", {"rad": "1", "s": "-2"}), "N": ("N", {"kg": "1", "m": "1", "s": "-2"}),
-    "N.m": ("N.m", {"kg": "1", "m": "2", "s": "-2"}), "J": ("J", {"kg": "1", "m": "2", "s": "-2"}),
-    "kg/m3": ("kg/m3", {"kg": "1", "m": "-3"}), "Pa": ("Pa", {"kg": "1", "m": "-1", "s": "-2"}),
-    "s": ("s", {"s": "1"}), "1": ("1", {}),
+#: unit name -> its SI base-unit exponents, for the model description's UnitDefinitions
+_BASE_UNITS = {
+    "m": {"m": "1"}, "m/s": {"m": "1", "s": "-1"}, "m/s2": {"m": "1", "s": "-2"},
+    "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "rad/s2": {"rad": "1", "s": "-2"},
+    "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
+    "J": {"kg": "1", "m": "2", "s": "-2"}, "kg/m3": {"kg": "1", "m": "-3"},
+    "Pa": {"kg": "1", "m": "-1", "s": "-2"}, "s": {"s": "1"}, "1": {},
 }
-
-
-def unit_of(name: str) -> str:
-    """The SI unit of an FMU variable, from its name."""
-    axes = ("x", "y", "z")
-    fixed = {"particle_dissipated_energy": "J", "particle_kinetic_energy": "J", "fill_fraction": "1",
-             "particle_diameter": "m", "particle_density": "kg/m3", "particle_youngs_modulus": "Pa",
-             "particle_poisson_ratio": "1", "restitution": "1", "friction": "1",
-             "structural_damping_ratio": "1", "dem_time_step": "s"}
-    if name in fixed:
-        return fixed[name]
-    if name in ("base_fx", "base_fy", "base_fz"):
-        return "N"
-    if name in ("base_mx", "base_my", "base_mz"):
-        return "N.m"
-    prefix, _, q = name.partition("_")
-    kind, ax = ("", q) if q in axes + ("rx", "ry", "rz") else (q[0], q[1:])
-    base = "rad" if ax.startswith("r") else "m"
-    return base + {"": "", "v": "/s", "a": "/s2"}[kind]
 
 
 def complete_model_description(xml: bytes) -> bytes:
@@ -60,7 +42,7 @@ def complete_model_description(xml: bytes) -> bytes:
     units = ET.Element("UnitDefinitions")
     for u in sorted(used):
         el = ET.SubElement(units, "Unit", name=u)
-        ET.SubElement(el, "BaseUnit", **_UNIT_OF[u][1])
+        ET.SubElement(el, "BaseUnit", **_BASE_UNITS[u])
     root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
     structure = root.find("ModelStructure")
     init = structure.find("InitialUnknowns")

@@ -3,14 +3,14 @@
 Base motion in (displacement, velocity, acceleration of the rigid base, 6 DOF each, at each
 step start), payload CM motion and the reaction on the base out. All physics lives in
 ``mgsp_core`` (bundled in the FMU's resources); this module maps FMI variables to
-:class:`mgsp_core.coupled.CoupledSimulator` and never lets an error take the host down:
+:class:`mgsp_core.coupled.simulator.CoupledSimulator` and never lets an error take the host down:
 a refused step returns fmi2Discard with a log message, an invalid parameter is refused at
 initialisation with a message naming it and its range.
 
 The module name is unique to this FMU (pythonfmu slaves share the host's interpreter).
 """
 
-import hashlib
+import importlib.util
 import io
 import json
 import operator
@@ -21,19 +21,19 @@ from pathlib import Path
 
 
 def _stable_package_path() -> None:
-    """Import the bundled mgsp_core from a content-addressed copy under ~/.cache/mgsp/fmu, so
-    that numba's on-disk cache (keyed by source path) survives the master's temporary
-    extraction. A host that already imported mgsp_core keeps its own."""
+    """Import the bundled mgsp_core from a content-addressed copy in the project's cache
+    (:mod:`mgsp_core.cache`, loaded from the bundle by path), so that numba's on-disk cache
+    (keyed by source path) survives the master's temporary extraction. A host that already
+    imported mgsp_core keeps its own."""
     if "mgsp_core" in sys.modules:
         return
     src = Path(__file__).resolve().parent / "mgsp_core"
     if not src.is_dir():
         return
-    h = hashlib.sha256()
-    for f in sorted(src.rglob("*")):
-        if f.is_file() and "__pycache__" not in f.parts:
-            h.update(str(f.relative_to(src)).encode() + b"\0" + f.read_bytes())
-    root = Path(os.path.expanduser("~")) / ".cache" / "mgsp" / "fmu" / h.hexdigest()[:16]
+    spec = importlib.util.spec_from_file_location("_mgsp_fmu_cache", src / "cache.py")
+    cache = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cache)
+    root = cache.root() / "fmu" / cache.source_digest(src)
     try:
         if not (root / "mgsp_core").is_dir():
             tmp = root.with_name(root.name + f".tmp{os.getpid()}")
@@ -44,7 +44,7 @@ def _stable_package_path() -> None:
                 shutil.rmtree(tmp, ignore_errors=True)
         sys.path.insert(0, str(root))
     except OSError:
-        pass  # read-only home: import from the resources (numba then recompiles)
+        pass  # read-only cache: import from the resources (numba then recompiles)
 
 
 _stable_package_path()
@@ -55,52 +55,10 @@ from pythonfmu.enums import Fmi2Status  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 
 from mgsp_core.config import default_design  # noqa: E402
+from mgsp_core.interface import (BASE_INPUTS, CONFIG_FILE, PARAMETERS, PAYLOAD_OUTPUTS,  # noqa: E402
+                                 REACTION_OUTPUTS, design_from_parameters, unit_of)
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
-_IN = ([f"base_{a}" for a in AXES], [f"base_v{a}" for a in AXES], [f"base_a{a}" for a in AXES])
-_OUT = [f"payload_{a}" for a in AXES] + [f"payload_v{a}" for a in AXES] + [f"payload_a{a}" for a in AXES] \
-    + ["base_fx", "base_fy", "base_fz", "base_mx", "base_my", "base_mz"]
-#: FMU parameter -> (section, field) of the design it sets
-PARAMETERS = {
-    "fill_fraction": ("particles", "fill_fraction"),
-    "particle_diameter": ("particles", "diameter_m"),
-    "particle_density": ("particles", "density_kg_m3"),
-    "particle_youngs_modulus": ("particles", "youngs_modulus_pa"),
-    "particle_poisson_ratio": ("particles", "poisson_ratio"),
-    "restitution": ("particles", "restitution"),
-    "friction": ("particles", "friction"),
-    "representative_cells": ("particles", "representative_cells"),
-    "seed": ("particles", "seed"),
-    "structural_damping_ratio": ("structure", "damping_ratio"),
-    "dem_time_step": ("particles", "time_step_s"),
-}
-_UNITS = {"fill_fraction": "1", "particle_diameter": "m", "particle_density": "kg/m3",
-          "particle_youngs_modulus": "Pa", "particle_poisson_ratio": "1", "restitution": "1",
-          "friction": "1", "structural_damping_ratio": "1", "dem_time_step": "s"}
-
-
-def design_from_parameters(values: dict, config_file: str = ""):
-    """The design `config_file` names (default: the built-in one) with FMU parameter values
-    (a subset of :data:`PARAMETERS`, SI units) applied; a ConfigError names the FMU variable."""
-    import dataclasses
-
-    from mgsp_core.config import ConfigError, load_design
-
-    design = load_design(config_file) if config_file else default_design()
-    sections = {}
-    for name, value in values.items():
-        section, field = PARAMETERS[name]
-        sections.setdefault(section, {})[field] = value
-    try:
-        for section, fields in sections.items():
-            current = getattr(design, section)
-            design = dataclasses.replace(design, **{section: dataclasses.replace(current, **fields)})
-    except ConfigError as exc:  # name the FMU variable, not the design field
-        msg = str(exc)
-        for name, (section, field) in PARAMETERS.items():
-            msg = msg.replace(f"{section}.{field}", name)
-        raise ConfigError(msg) from None
-    return design
+_OUT = PAYLOAD_OUTPUTS + REACTION_OUTPUTS
 
 
 class MGSP(Fmi2Slave):
@@ -114,20 +72,20 @@ class MGSP(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = default_design()
-        self.config_file = ""
-        for name, (section, field) in PARAMETERS.items():
-            setattr(self, name, getattr(getattr(d, section), field))
-        for names in _IN:
+        setattr(self, CONFIG_FILE, "")
+        for p in PARAMETERS.values():
+            setattr(self, p.name, getattr(getattr(d, p.section), p.field))
+        for names in BASE_INPUTS:
             for n in names:
                 setattr(self, n, 0.0)
         self._out = np.zeros(24)
         self._inp = np.zeros((3, 6))
-        self._read_inputs = operator.attrgetter(*[n for names in _IN for n in names])
+        self._read_inputs = operator.attrgetter(*[n for names in BASE_INPUTS for n in names])
         self._sim = None
-        for names, unit in zip(_IN, ("m", "m/s", "m/s2")):
+        for names in BASE_INPUTS:
             for n in names:
                 self.register_variable(Real(n, causality=Fmi2Causality.input, start=0.0,
-                                            description=f"base {n[5:]} [{unit} or rad-based]"))
+                                            description=f"base {n[5:]} [{unit_of(n)}]"))
         for k, n in enumerate(_OUT):
             self.register_variable(Real(n, causality=Fmi2Causality.output,
                                         variability=Fmi2Variability.continuous,
@@ -139,21 +97,22 @@ class MGSP(Fmi2Slave):
         self.register_variable(Integer("contact_count", causality=Fmi2Causality.output,
                                        variability=Fmi2Variability.discrete,
                                        getter=lambda: self._sim.contact_count() if self._sim else 0))
-        for name in PARAMETERS:
-            cls = Integer if name in ("representative_cells", "seed") else Real
-            self.register_variable(cls(name, causality=Fmi2Causality.parameter,
+        for p in PARAMETERS.values():
+            cls = Integer if p.kind is int else Real
+            self.register_variable(cls(p.name, causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed))
-        self.register_variable(String("config_file", causality=Fmi2Causality.parameter,
+        self.register_variable(String(CONFIG_FILE, causality=Fmi2Causality.parameter,
                                       variability=Fmi2Variability.fixed))
 
     # ---------------------------------------------------------------- life cycle
     def _design(self):
-        return design_from_parameters({name: getattr(self, name) for name in PARAMETERS}, self.config_file)
+        return design_from_parameters({name: getattr(self, name) for name in PARAMETERS},
+                                      getattr(self, CONFIG_FILE))
 
     def exit_initialization_mode(self):
-        from mgsp_core.coupled import CoupledSimulator, InputError
+        from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 
-        self._input_error = InputError
+        self._input_error = StepRefused
         try:
             self._sim = CoupledSimulator(self._design())
         except Exception as exc:
@@ -189,7 +148,7 @@ class MGSP(Fmi2Slave):
         super()._set_fmu_state(state)
         if sim_state is not None:
             if self._sim is None:
-                from mgsp_core.coupled import CoupledSimulator
+                from mgsp_core.coupled.simulator import CoupledSimulator
 
                 self._sim = CoupledSimulator(self._design())
             self._sim.set_state(sim_state)

@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .presets import SettingsError, SweepSettings, apply_overrides
+from harness.presets import SweepSettings, apply_overrides
+from mgsp_core.validation import InputError
 
 __all__ = ["VARIANTS", "auto_dem_time_step", "check_variants", "convergence_table", "run_convergence",
            "variant_settings"]
@@ -45,17 +46,17 @@ REFERENCE_VARIANTS = ("seed_plus_1",)
 
 
 def check_variants(names) -> list:
-    """`names` as a list if every one is in :data:`VARIANTS`, else :class:`SettingsError`."""
+    """`names` as a list if every one is in :data:`VARIANTS`, else :class:`InputError`."""
     names = list(names)
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
-        raise SettingsError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(VARIANTS)}")
+        raise InputError(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(VARIANTS)}")
     return names
 
 
 def _particles(parameters: dict):
     """The particle settings the FMU uses with a sweep's fixed FMU parameters."""
-    from fmu_src.mgsp_isolator_fmu import design_from_parameters
+    from mgsp_core.interface import design_from_parameters
 
     values = {k: v for k, v in parameters.items() if k != "config_file"}
     return design_from_parameters(values, parameters.get("config_file", "")).particles
@@ -63,7 +64,7 @@ def _particles(parameters: dict):
 
 def auto_dem_time_step(parameters: dict) -> float:
     """The DEM time step [s] the FMU uses with these parameters (set or automatic)."""
-    from mgsp_core.dem import choose_time_step
+    from mgsp_core.particles.bed import choose_time_step
 
     return choose_time_step(_particles(parameters)).time_step_s
 
@@ -109,8 +110,8 @@ def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=No
     """
     import xarray as xr
 
-    from .results import assemble, peak_amplification, peak_settled
-    from .sweep import run_sweep
+    from harness.results import assemble, peak_amplification, peak_settled
+    from harness.sweep import run_sweep
 
     names = ["base"] + check_variants(variants if variants is not None else VARIANTS)
     all_settings = variant_settings(base)
@@ -146,7 +147,7 @@ def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=No
 
 def convergence_table(res, bound: float = 0.05) -> str:
     """Markdown: base peaks and each variant's relative change; changes above `bound` marked."""
-    from .results import LABEL
+    from harness.results import LABEL
 
     names = [str(v) for v in res["variant"].values]
     head = ["fill", "pair", "base peak"] + [VARIANTS[n] for n in names[1:]]

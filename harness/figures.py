@@ -1,7 +1,10 @@
-"""Paper-style figures (Figs. 3-14): one per input-output pair, one curve per fill fraction.
+"""Figures: they take computed results and draw them (matplotlib imported lazily, Agg backend).
 
-:func:`figure_data` computes what a figure shows (pure, from the Dataset); :func:`plot_pair`
-draws it (matplotlib imported lazily, Agg backend); :func:`paper_figures` writes all twelve.
+* the paper's Figs. 3-14, one per input-output pair, one curve per fill fraction:
+  :func:`figure_data` computes what a figure shows (pure, from the Dataset), :func:`plot_pair`
+  draws it and :func:`paper_figures` writes all twelve;
+* :func:`plot_transmissibility`: log magnitudes of a few complex FRFs (``mgsp linear-frf``);
+* :func:`plot_cell_energy`: the energy ledger of a shaken-cell run over time (``mgsp cell``).
 """
 
 from __future__ import annotations
@@ -12,9 +15,20 @@ from pathlib import Path
 
 import numpy as np
 
-from .results import LABEL, PAPER_FIGURE, PAPER_PAIRS
+from harness.results import LABEL, PAPER_FIGURE, PAPER_PAIRS
 
-__all__ = ["FigureData", "figure_data", "paper_figures", "plot_pair"]
+__all__ = ["FigureData", "figure_data", "paper_figures", "plot_cell_energy", "plot_pair",
+           "plot_transmissibility"]
+
+
+def _pyplot():
+    """matplotlib.pyplot on the Agg backend (imported on first use)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 @dataclass(frozen=True)
@@ -62,11 +76,7 @@ def figure_data(ds, input_axis: str, output_axis: str, grid_point: dict | None =
 
 def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_label: str = "no particles") -> Path:
     """Log magnitude over frequency, one curve per fill fraction; writes a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
     marker = "o" if data.frequency.size <= 100 else None  # stepped sines: show the steps
     open_label = "open marker: step not settled"
@@ -109,3 +119,49 @@ def paper_figures(ds, out_dir: str | Path) -> list[Path]:
             d = figure_data(ds, i, o)
             paths.append(plot_pair(d, out_dir / f"fig{d.figure:02d}_{o}_over_{i}.png", note, zero))
     return paths
+
+
+def plot_transmissibility(f_hz: np.ndarray, curves: dict, title: str, path: str | Path,
+                          ylabel: str = "|transmissibility| [-]") -> Path:
+    """Log magnitude over frequency f_hz (n_f,) [Hz], one curve per entry of ``curves``
+    (label -> complex (n_f,)); writes a PNG."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    for label, h in curves.items():
+        ax.semilogy(f_hz, np.abs(h), label=label, lw=1.2)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_cell_energy(result, path: str | Path) -> Path:
+    """Energy over time [J] of a :class:`~mgsp_core.particles.cell_experiment.CellResult`; writes a PNG."""
+    plt = _pyplot()
+    h = result.history
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    if len(h):
+        t = h[:, 0]
+        e = h[:, 5:10].sum(axis=1)
+        ax.plot(t, h[:, 1], label="work by the walls")
+        ax.plot(t, h[:, 2], label="dissipated, normal")
+        ax.plot(t, h[:, 3], label="dissipated, tangential")
+        if abs(h[-1, 4]) > 0:
+            ax.plot(t, h[:, 4], label="dissipated, rolling")
+        ax.plot(t, e - e[0], label="particle energy change (from first sample)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("energy [J]")
+    x = result.experiment
+    ax.set_title(f"fill {x.fill_fraction:g}, {x.axis}, {x.amplitude_m:g} m at {x.frequency_hz:g} Hz, "
+                 f"{result.settings['particles']} particles")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

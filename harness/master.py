@@ -15,7 +15,6 @@ own :class:`FmuMaster` (see :mod:`harness.sweep`).
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import tempfile
@@ -24,29 +23,20 @@ from pathlib import Path
 
 import numpy as np
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
+from mgsp_core import cache
+from mgsp_core.interface import AXES
 
-__all__ = ["AXES", "FmuMaster", "RunRecord", "base_motion_input", "default_cache_dir", "ensure_fmu",
+
+__all__ = ["FmuMaster", "RunRecord", "base_motion_input", "ensure_fmu",
            "source_digest"]
 
 
-def default_cache_dir() -> Path:
-    """``$MGSP_CACHE`` or ``~/.cache/mgsp`` (where the FMU is built)."""
-    return Path(os.environ.get("MGSP_CACHE", Path.home() / ".cache" / "mgsp"))
-
-
 def source_digest() -> str:
-    """SHA-256 (16 hex digits) of the sources packed into the FMU (mgsp_core, fmu_src)."""
+    """Digest of the sources packed into the FMU (mgsp_core, fmu_src): see :mod:`mgsp_core.cache`."""
     import fmu_src
     import mgsp_core
 
-    h = hashlib.sha256()
-    for pkg in (mgsp_core, fmu_src):
-        root = Path(pkg.__file__).resolve().parent
-        for f in sorted(root.rglob("*")):
-            if f.is_file() and f.suffix in (".py", ".toml"):
-                h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes())
-    return h.hexdigest()[:16]
+    return cache.source_digest(*(Path(p.__file__).resolve().parent for p in (mgsp_core, fmu_src)))
 
 
 def ensure_fmu(cache_dir: str | Path | None = None) -> Path:
@@ -55,7 +45,7 @@ def ensure_fmu(cache_dir: str | Path | None = None) -> Path:
     Parameters
     ----------
     cache_dir : path, optional
-        Cache root; default :func:`default_cache_dir`.
+        Cache root; default :func:`mgsp_core.cache.root`.
 
     Returns
     -------
@@ -64,7 +54,7 @@ def ensure_fmu(cache_dir: str | Path | None = None) -> Path:
     """
     from fmu_src.builder import build
 
-    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    root = Path(cache_dir) if cache_dir is not None else cache.root()
     target = root / f"fmu-{source_digest()}" / "MGSP.fmu"
     if target.is_file():
         return target

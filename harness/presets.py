@@ -16,20 +16,21 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
 import tomllib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
-#: FMU parameters a sweep may set or grid over (name -> type)
-FMU_PARAMETERS = {
-    "particle_diameter": float, "particle_density": float, "particle_youngs_modulus": float,
-    "particle_poisson_ratio": float, "restitution": float, "friction": float,
-    "representative_cells": int, "seed": int, "structural_damping_ratio": float,
-    "dem_time_step": float, "config_file": str,
-}
+from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS, design_from_parameters
+from mgsp_core.validation import (InputError, check_choice, check_integer, check_non_negative, check_positive,
+                                  check_range, fail)
+
+#: FMU parameters a sweep may set or grid over (name -> type): the FMU's own, less the fill
+#: fraction (a sweep dimension of its own)
+FMU_PARAMETERS = {**{p.name: p.kind for p in PARAMETERS.values() if p.name != "fill_fraction"},
+                  CONFIG_FILE: str}
 #: the outputs the paper shows for an input: translations for a translation, rotations for a rotation
 PAPER_OUTPUTS = {"x": ("x", "y", "z"), "y": ("x", "y", "z"), "z": ("x", "y", "z"),
                  "rx": ("rx", "ry", "rz"), "ry": ("rx", "ry", "rz"), "rz": ("rx", "ry", "rz")}
@@ -44,10 +45,6 @@ PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(1
                   55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
-
-
-class SettingsError(ValueError):
-    """An invalid sweep setting; the message names the setting, its value and what is allowed."""
 
 
 @dataclass(frozen=True)
@@ -143,78 +140,63 @@ class SweepSettings:
 
     # ------------------------------------------------------------ validation
     def validated(self) -> "SweepSettings":
-        """Checked and normalised copy; raises :class:`SettingsError` with a clear message."""
+        """Checked and normalised copy; raises :class:`~mgsp_core.validation.InputError` naming
+        the setting, its value and what is allowed. FMU parameter values are checked by building
+        the design of every grid point, so that a bad value is refused before any case starts."""
         fills = tuple(float(f) for f in _as_tuple(self.fills))
         if not fills:
-            raise SettingsError("fills: give at least one fill fraction")
+            fail("fills", self.fills, "give at least one fill fraction")
         for f in fills:
             if not 0.0 <= f <= 0.95:
-                raise SettingsError(f"fill fraction {f:g} is outside 0-0.95 (0 = no particles, "
-                                    f"0.95 = the largest the DEM packs)")
+                fail("fill fraction", f, "must lie in [0, 0.95] (0 = no particles, 0.95 = the largest "
+                                         "the DEM packs)")
         inputs = tuple(str(a).lower() for a in _as_tuple(self.inputs))
         if not inputs:
-            raise SettingsError("inputs: give at least one input axis")
+            fail("inputs", self.inputs, "give at least one input axis")
         for a in inputs:
-            if a not in AXES:
-                raise SettingsError(f"unknown input axis {a!r}: choose from {', '.join(AXES)}")
-        if len(set(fills)) != len(fills) or len(set(inputs)) != len(inputs):
-            raise SettingsError("fills and inputs must not repeat a value")
-        for name in ("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
-                     "amplitude_rad"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and v > 0 and v < float("inf")):
-                raise SettingsError(f"{name} = {v!r}: must be a finite number > 0")
-        for name in ("tail_s", "ramp_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 <= v < float("inf")):
-                raise SettingsError(f"{name} = {v!r}: must be a finite number >= 0")
+            check_choice("input axis", a, AXES)
+        for name, values in (("fills", fills), ("inputs", inputs)):
+            if len(set(values)) != len(values):
+                fail(name, values, "must not repeat a value")
+        for name, check in _FIELD_CHECKS.items():
+            check(name, getattr(self, name))
+        check_choice("excitation", self.excitation, EXCITATIONS)
+        check_choice("estimator", self.estimator, ESTIMATORS)
         if not self.f_end > self.f_start:
-            raise SettingsError(f"f_end = {self.f_end:g} Hz must exceed f_start = {self.f_start:g} Hz")
+            fail("f_end", self.f_end, f"must exceed f_start = {self.f_start:g} Hz")
         nyquist = 0.5 / self.output_interval_s
+        below_nyquist = (f"must be below the Nyquist frequency {nyquist:g} Hz of the output interval "
+                         f"{self.output_interval_s:g} s; lower it or the output interval")
         if not self.f_end < nyquist:
-            raise SettingsError(f"f_end = {self.f_end:g} Hz is above the Nyquist frequency "
-                                f"{nyquist:g} Hz of the output interval {self.output_interval_s:g} s; "
-                                f"lower f_end or the output interval")
+            fail("f_end", self.f_end, below_nyquist)
         if self.ramp_s > self.sweep_duration_s / 2:
-            raise SettingsError(f"ramp_s = {self.ramp_s:g} s exceeds half the sweep duration")
-        if not (isinstance(self.n_segments, int) and self.n_segments >= 1):
-            raise SettingsError(f"n_segments = {self.n_segments!r}: must be an integer >= 1")
-        if self.excitation not in EXCITATIONS:
-            raise SettingsError(f"excitation = {self.excitation!r}: choose from {', '.join(EXCITATIONS)}")
+            fail("ramp_s", self.ramp_s, f"must be <= half the sweep duration = {self.sweep_duration_s / 2:g} s")
         steps = tuple(float(f) for f in _as_tuple(self.frequencies_hz))
         if not steps:
-            raise SettingsError("frequencies_hz: give at least one step frequency")
+            fail("frequencies_hz", self.frequencies_hz, "give at least one step frequency")
         for f in steps:
-            if not (0 < f < nyquist):
-                raise SettingsError(f"step frequency {f:g} Hz is outside (0, {nyquist:g}) Hz, the "
-                                    f"Nyquist frequency of the output interval {self.output_interval_s:g} s")
+            if not 0 < f < nyquist:
+                fail("step frequency", f, below_nyquist)
         if len(set(steps)) != len(steps):
-            raise SettingsError("frequencies_hz must not repeat a value")
-        for name in ("settle_s", "measure_s", "max_dwell_s", "transition_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 < v < float("inf")):
-                raise SettingsError(f"{name} = {v!r}: must be a finite number > 0 s")
-        v = self.settle_tolerance
-        if not (isinstance(v, (int, float)) and 0 <= v < 1):
-            raise SettingsError(f"settle_tolerance = {v!r}: must be a number in [0, 1) "
-                                f"(0 = one measure window per step)")
-        if self.estimator not in ESTIMATORS:
-            raise SettingsError(f"estimator = {self.estimator!r}: choose from {', '.join(ESTIMATORS)}")
-        if not (isinstance(self.jobs, int) and self.jobs >= 1):
-            raise SettingsError(f"jobs = {self.jobs!r}: must be an integer >= 1")
+            fail("frequencies_hz", steps, "must not repeat a value")
         params = {k: _coerce(k, v) for k, v in dict(self.parameters).items()}
         grid = {}
         for k, values in dict(self.grid).items():
             if k in ("fill_fraction", "fills"):
-                raise SettingsError("grid: sweep fill fractions with 'fills', not the grid")
+                fail(f"grid.{k}", values, "sweep fill fractions with 'fills', not the grid")
             vals = tuple(_coerce(k, v) for v in _as_tuple(values))
             if not vals:
-                raise SettingsError(f"grid.{k}: give at least one value")
+                fail(f"grid.{k}", values, "give at least one value")
             if k in params:
-                raise SettingsError(f"{k} is both a fixed parameter and a grid dimension")
+                fail(f"grid.{k}", values, f"{k} is also a fixed parameter")
             grid[k] = vals
-        return dataclasses.replace(self, fills=fills, inputs=inputs, frequencies_hz=steps,
-                                   parameters=params, grid=grid)
+        out = dataclasses.replace(self, fills=fills, inputs=inputs, frequencies_hz=steps,
+                                  parameters=params, grid=grid)
+        for combo in itertools.product(*grid.values()):  # every grid point's design is valid
+            values = {**params, **dict(zip(grid, combo)), "fill_fraction": max(fills)}
+            config = values.pop(CONFIG_FILE, "")
+            design_from_parameters(values, config)
+        return out
 
     # ------------------------------------------------------------ derived
     @property
@@ -233,7 +215,7 @@ class SweepSettings:
 
     def dwell_rule(self):
         """The stepped sine's :class:`harness.stepped.DwellRule` of these settings."""
-        from .stepped import DwellRule
+        from harness.stepped import DwellRule
 
         settle, measure = self.step_cycles()
         return DwellRule(settle, measure, float(self.settle_tolerance), float(self.max_dwell_s),
@@ -260,7 +242,7 @@ class SweepSettings:
 
     def frf_settings(self, n_samples: int):
         """The :class:`harness.frf.WelchSettings` of this estimator for a record of `n_samples`."""
-        from .frf import WelchSettings
+        from harness.frf import WelchSettings
 
         if self.estimator == "tfestimate":
             return WelchSettings(n_segments=self.n_segments)
@@ -297,6 +279,18 @@ class SweepSettings:
         return d
 
 
+#: the scalar settings' checks (the rest, which relate settings, are in SweepSettings.validated)
+_FIELD_CHECKS = {
+    **dict.fromkeys(("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
+                     "amplitude_rad", "settle_s", "measure_s", "max_dwell_s", "transition_s"),
+                    check_positive),
+    **dict.fromkeys(("tail_s", "ramp_s"), check_non_negative),
+    "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
+    "n_segments": lambda name, v: check_integer(name, v, 1),
+    "jobs": lambda name, v: check_integer(name, v, 1),
+}
+
+
 def _as_tuple(v):
     if isinstance(v, str):
         return tuple(s.strip() for s in v.split(",") if s.strip())
@@ -306,9 +300,10 @@ def _as_tuple(v):
 
 
 def _coerce(name, value):
+    """An FMU parameter's value converted to its declared type (its range is checked later)."""
     if name not in FMU_PARAMETERS:
-        raise SettingsError(f"unknown FMU parameter {name!r}: choose from {', '.join(FMU_PARAMETERS)} "
-                            f"(fill fractions are set with 'fills')")
+        fail("FMU parameter", name, f"unknown; choose from {', '.join(FMU_PARAMETERS)} (fill "
+                                    f"fractions are set with 'fills')")
     kind = FMU_PARAMETERS[name]
     try:
         if kind is int:
@@ -317,7 +312,7 @@ def _coerce(name, value):
             return int(value)
         return kind(value)
     except (TypeError, ValueError):
-        raise SettingsError(f"{name} = {value!r}: must be {kind.__name__}") from None
+        fail(name, value, f"must be {kind.__name__}")
 
 
 #: the quick preset: the paper's grid at a fidelity that finishes in about 10 minutes on 2 cores.
@@ -357,7 +352,7 @@ def preset(name: str) -> SweepSettings:
     try:
         return PRESETS[name]
     except KeyError:
-        raise SettingsError(f"unknown preset {name!r}: choose from {', '.join(PRESETS)}") from None
+        raise InputError(f"unknown preset {name!r}: choose from {', '.join(PRESETS)}") from None
 
 
 _FIELDS = {f.name for f in dataclasses.fields(SweepSettings)} - {"preset"}
@@ -371,11 +366,11 @@ def apply_overrides(settings: SweepSettings, overrides: dict) -> SweepSettings:
             if k in FMU_PARAMETERS:  # a bare FMU parameter is a fixed parameter
                 changes.setdefault("parameters", dict(settings.parameters))[k] = v
                 continue
-            raise SettingsError(f"unknown setting {k!r}: choose from {', '.join(sorted(_FIELDS))} "
+            raise InputError(f"unknown setting {k!r}: choose from {', '.join(sorted(_FIELDS))} "
                                 f"or an FMU parameter ({', '.join(FMU_PARAMETERS)})")
         if k in ("parameters", "grid"):
             if not isinstance(v, dict):
-                raise SettingsError(f"{k} must be a table of name = value")
+                raise InputError(f"{k} must be a table of name = value")
             merged = dict(changes.get(k, getattr(settings, k)))
             merged.update(v)
             changes[k] = merged
@@ -390,16 +385,16 @@ def load_toml(path) -> dict:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except OSError as exc:
-        raise SettingsError(f"cannot read settings file {path}: {exc.strerror}") from None
+        raise InputError(f"cannot read settings file {path}: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
-        raise SettingsError(f"settings file {path}: {exc}") from None
+        raise InputError(f"settings file {path}: {exc}") from None
 
 
 def parse_assignment(text: str) -> tuple[str, object]:
     """``name=value`` from the command line; the value is read as TOML if it parses, else a string."""
     name, sep, raw = text.partition("=")
     if not sep or not name.strip():
-        raise SettingsError(f"--set {text!r}: expected name=value")
+        raise InputError(f"--set {text!r}: expected name=value")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:

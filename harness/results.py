@@ -10,6 +10,8 @@
   the change from 25 % to 93 % fill, beside the values the paper reports.
 * :func:`write_netcdf` / :func:`read_netcdf` (scipy engine; ``H`` stored as real and
   imaginary parts), :func:`write_csv`, :func:`write_uff58` (pyuff, one file per fill).
+* :func:`write_linear_frf_csv` -- the linear reference's transmissibility from one base axis
+  (``mgsp linear-frf``).
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .presets import AXES, PAPER_OUTPUTS, SweepSettings
+from harness.presets import SweepSettings
+from mgsp_core.interface import AXES
 
 __all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "assemble", "peak_amplification", "read_netcdf",
-           "summary_table", "write_all", "write_csv", "write_netcdf", "write_uff58"]
+           "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
+           "write_uff58"]
 
 #: the paper's figures 3-14 as (input, output), in its order
 PAPER_PAIRS = (("z", "z"), ("z", "y"), ("z", "x"), ("x", "x"), ("x", "y"), ("x", "z"),
@@ -243,6 +247,21 @@ def write_csv(ds, path) -> Path:
             for k in range(f.size):
                 w.writerow([str(x) for x in labels] + [f"{f[k]:.6g}", f"{abs(h[k]):.8g}",
                                                        f"{np.degrees(np.angle(h[k])):.5f}", f"{c[k]:.6f}"])
+    return path
+
+
+def write_linear_frf_csv(f_hz, h, input_axis: str, path) -> Path:
+    """CSV of a linear transmissibility: ``freq_hz``, then ``<output>_mag`` and
+    ``<output>_phase_deg`` for the six payload CM outputs; f_hz (n_f,) [Hz], h (6, n_f) complex."""
+    path = Path(path)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["freq_hz"] + [f"{ax}_{c}" for ax in AXES for c in ("mag", "phase_deg")])
+        for k in range(len(f_hz)):
+            row = [f"{f_hz[k]:.9g}"]
+            for i in range(6):
+                row += [f"{abs(h[i, k]):.9g}", f"{np.degrees(np.angle(h[i, k])):.6f}"]
+            w.writerow(row)
     return path
 
 

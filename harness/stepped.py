@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .excitation import ContinuousSine, Excitation, concatenate
-from .frf import fundamental
+from harness.excitation import ContinuousSine, Excitation, concatenate
+from harness.frf import fundamental
 
 __all__ = ["DwellRule", "SteppedRecord", "measure_stepped", "window_statistics"]
 

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .presets import AXES, SweepSettings
+from harness.presets import SweepSettings
+from mgsp_core.interface import AXES
 
 __all__ = ["Case", "cases", "case_path", "load_case", "run_case", "run_sweep"]
 
@@ -87,7 +88,7 @@ _MASTERS: dict = {}
 def _master(cache_dir, fmu_path=None):
     """This process's FmuMaster: the given FMU (or the one built or found in cache_dir),
     extracted once and reused for every case the process runs."""
-    from .master import FmuMaster, ensure_fmu
+    from harness.master import FmuMaster, ensure_fmu
 
     fmu = Path(fmu_path) if fmu_path is not None and Path(fmu_path).is_file() else ensure_fmu(cache_dir)
     m = _MASTERS.get(fmu)
@@ -124,11 +125,11 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
         :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s].
     """
-    from .excitation import linear_sweep
-    from .frf import stepped_sine_frf, transmissibility
-    from .master import base_motion_input
-    from .presets import PAPER_OUTPUTS
-    from .stepped import measure_stepped
+    from harness.excitation import linear_sweep
+    from harness.frf import stepped_sine_frf, transmissibility
+    from harness.master import base_motion_input
+    from harness.presets import PAPER_OUTPUTS
+    from harness.stepped import measure_stepped
 
     s = settings
     h = s.output_interval_s
@@ -245,7 +246,7 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
     """
     from tqdm.auto import tqdm
 
-    from .master import ensure_fmu
+    from harness.master import ensure_fmu
 
     out_dir = Path(out_dir)
     all_cases = cases(settings)

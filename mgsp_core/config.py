@@ -3,8 +3,8 @@
 Every physical field carries its unit in its name (``_m``, ``_kg``, ``_pa``, ...).
 A design is a tree of frozen dataclasses; ``load_design(path)`` reads one from TOML,
 ``default_design()`` returns the built-in one (the paper's platform, with the geometry
-found by :func:`mgsp_core.isotropy.solve_design` stored so that loading needs no solve),
-and ``save_design`` writes one back.  Any invalid value raises :class:`ConfigError`
+found by :func:`mgsp_core.structure.isotropy.solve_design` stored so that loading needs no solve),
+and ``save_design`` writes one back.  Any invalid value raises :class:`~mgsp_core.validation.InputError`
 naming the field, its value and what is allowed.
 """
 
@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from mgsp_core.validation import InputError, check_integer, check_non_negative, check_positive, check_range, fail
+
 __all__ = [
-    "ConfigError",
     "Payload",
     "TopPlatform",
     "BasePlatform",
@@ -34,6 +35,7 @@ __all__ = [
     "Structure",
     "DesignTargets",
     "Particles",
+    "MIN_REPRESENTATIVE_CELLS",
     "Design",
     "default_design",
     "load_design",
@@ -41,46 +43,6 @@ __all__ = [
     "design_from_dict",
     "design_to_dict",
 ]
-
-
-class ConfigError(ValueError):
-    """An invalid design value: the message names the field, its value and what is allowed."""
-
-
-def _fail(name: str, value: Any, allowed: str) -> None:
-    raise ConfigError(f"{name} = {value!r}: {allowed}")
-
-
-def _finite(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        _fail(name, value, "must be a finite number")
-    return float(value)
-
-
-def _positive(name: str, value: float) -> None:
-    if _finite(name, value) <= 0.0:
-        _fail(name, value, "must be > 0")
-
-
-def _non_negative(name: str, value: float) -> None:
-    if _finite(name, value) < 0.0:
-        _fail(name, value, "must be >= 0")
-
-
-def _in_range(name: str, value: float, lo: float, hi: float, lo_open=False, hi_open=False) -> None:
-    v = _finite(name, value)
-    bad = (v <= lo if lo_open else v < lo) or (v >= hi if hi_open else v > hi)
-    if bad:
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        _fail(name, value, f"must lie in {lb}{lo:g}, {hi:g}{rb}")
-
-
-def _integer(name: str, value: int, lo: int, hi: int | None = None) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        _fail(name, value, "must be an integer")
-    if value < lo or (hi is not None and value > hi):
-        _fail(name, value, f"must be an integer in [{lo}, {hi if hi is not None else 'inf'}]")
 
 
 @dataclass(frozen=True)
@@ -94,9 +56,9 @@ class Payload:
     cm_height_m: float = 0.05
 
     def __post_init__(self):
-        _positive("payload.mass_kg", self.mass_kg)
+        check_positive("payload.mass_kg", self.mass_kg)
         _check_inertia("payload.inertia_kgm2", self.inertia_kgm2)
-        _non_negative("payload.cm_height_m", self.cm_height_m)
+        check_non_negative("payload.cm_height_m", self.cm_height_m)
         object.__setattr__(self, "inertia_kgm2", _as_tuple3x3(self.inertia_kgm2))
 
 
@@ -108,13 +70,13 @@ def _check_inertia(name: str, value) -> None:
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        _fail(name, value, "must be a 3x3 array of numbers [kg m^2]")
+        fail(name, value, "must be a 3x3 array of numbers [kg m^2]")
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        _fail(name, value, "must be a finite 3x3 array [kg m^2]")
+        fail(name, value, "must be a finite 3x3 array [kg m^2]")
     if not np.allclose(a, a.T, rtol=1e-12, atol=0.0):
-        _fail(name, value, "must be symmetric")
+        fail(name, value, "must be symmetric")
     if np.min(np.linalg.eigvalsh(a)) <= 0.0:
-        _fail(name, value, "must be positive definite")
+        fail(name, value, "must be positive definite")
 
 
 @dataclass(frozen=True)
@@ -142,12 +104,12 @@ class TopPlatform:
 
     def __post_init__(self):
         for f in fields(self):
-            _positive(f"top_platform.{f.name}", getattr(self, f.name))
+            check_positive(f"top_platform.{f.name}", getattr(self, f.name))
         if self.cell_size_m >= self.diameter_m / 4:
-            _fail("top_platform.cell_size_m", self.cell_size_m,
+            fail("top_platform.cell_size_m", self.cell_size_m,
                   f"must be < diameter_m / 4 = {self.diameter_m / 4:g} m")
         if self.foil_thickness_m >= self.cell_size_m / 10:
-            _fail("top_platform.foil_thickness_m", self.foil_thickness_m,
+            fail("top_platform.foil_thickness_m", self.foil_thickness_m,
                   f"must be < cell_size_m / 10 = {self.cell_size_m / 10:g} m")
 
     @property
@@ -172,7 +134,7 @@ class BasePlatform:
     diameter_m: float = 0.50
 
     def __post_init__(self):
-        _positive("base_platform.diameter_m", self.diameter_m)
+        check_positive("base_platform.diameter_m", self.diameter_m)
 
 
 @dataclass(frozen=True)
@@ -187,7 +149,7 @@ class Hinge:
 
     def __post_init__(self):
         for f in fields(self):
-            _positive(f"leg.hinge.{f.name}", getattr(self, f.name))
+            check_positive(f"leg.hinge.{f.name}", getattr(self, f.name))
 
 
 @dataclass(frozen=True)
@@ -208,7 +170,7 @@ class Bellows:
 
     def __post_init__(self):
         for f in fields(self):
-            _positive(f"leg.bellows.{f.name}", getattr(self, f.name))
+            check_positive(f"leg.bellows.{f.name}", getattr(self, f.name))
 
 
 @dataclass(frozen=True)
@@ -223,9 +185,9 @@ class Connector:
 
     def __post_init__(self):
         for f in fields(self):
-            _positive(f"leg.connector.{f.name}", getattr(self, f.name))
+            check_positive(f"leg.connector.{f.name}", getattr(self, f.name))
         if self.inner_diameter_m >= self.outer_diameter_m:
-            _fail("leg.connector.inner_diameter_m", self.inner_diameter_m,
+            fail("leg.connector.inner_diameter_m", self.inner_diameter_m,
                   f"must be < outer_diameter_m = {self.outer_diameter_m:g} m")
 
 
@@ -252,11 +214,11 @@ class LegGroup:
     axial_stiffness_n_per_m: float
 
     def validate(self, name: str) -> None:
-        _positive(f"{name}.top_radius_m", self.top_radius_m)
-        _positive(f"{name}.base_radius_m", self.base_radius_m)
-        _in_range(f"{name}.offset_rad", self.offset_rad, -math.pi, math.pi)
-        _in_range(f"{name}.rotation_rad", self.rotation_rad, -2 * math.pi, 2 * math.pi)
-        _positive(f"{name}.axial_stiffness_n_per_m", self.axial_stiffness_n_per_m)
+        check_positive(f"{name}.top_radius_m", self.top_radius_m)
+        check_positive(f"{name}.base_radius_m", self.base_radius_m)
+        check_range(f"{name}.offset_rad", self.offset_rad, -math.pi, math.pi)
+        check_range(f"{name}.rotation_rad", self.rotation_rad, -2 * math.pi, 2 * math.pi)
+        check_positive(f"{name}.axial_stiffness_n_per_m", self.axial_stiffness_n_per_m)
 
 
 @dataclass(frozen=True)
@@ -268,12 +230,12 @@ class Geometry:
     groups: tuple  # two LegGroup
 
     def __post_init__(self):
-        _positive("geometry.height_m", self.height_m)
+        check_positive("geometry.height_m", self.height_m)
         if not isinstance(self.groups, tuple) or len(self.groups) != 2:
-            _fail("geometry.groups", self.groups, "must be exactly two leg groups")
+            fail("geometry.groups", self.groups, "must be exactly two leg groups")
         for i, g in enumerate(self.groups):
             if not isinstance(g, LegGroup):
-                _fail(f"geometry.groups[{i}]", g, "must be a leg group")
+                fail(f"geometry.groups[{i}]", g, "must be a leg group")
             g.validate(f"geometry.groups[{i}]")
 
 
@@ -291,11 +253,11 @@ class Structure:
     gravity_m_s2: float = 9.80665
 
     def __post_init__(self):
-        _in_range("structure.damping_ratio", self.damping_ratio, 0.0, 1.0, hi_open=True)
-        _positive("structure.cutoff_hz", self.cutoff_hz)
+        check_range("structure.damping_ratio", self.damping_ratio, 0.0, 1.0, hi_open=True)
+        check_positive("structure.cutoff_hz", self.cutoff_hz)
         for n in ("elements_per_hinge", "elements_per_connector", "elements_per_bellows"):
-            _integer(f"structure.{n}", getattr(self, n), 1, 50)
-        _non_negative("structure.gravity_m_s2", self.gravity_m_s2)
+            check_integer(f"structure.{n}", getattr(self, n), 1, 50)
+        check_non_negative("structure.gravity_m_s2", self.gravity_m_s2)
 
 
 @dataclass(frozen=True)
@@ -312,10 +274,14 @@ class DesignTargets:
 
     def __post_init__(self):
         for f in fields(self):
-            _positive(f"design.{f.name}", getattr(self, f.name))
+            check_positive(f"design.{f.name}", getattr(self, f.name))
         if self.min_height_m >= self.max_height_m:
-            _fail("design.min_height_m", self.min_height_m,
+            fail("design.min_height_m", self.min_height_m,
                   f"must be < max_height_m = {self.max_height_m:g} m")
+
+
+#: fewest representative cells that can match the honeycomb's particle mass and inertia
+MIN_REPRESENTATIVE_CELLS = 7
 
 
 @dataclass(frozen=True)
@@ -349,19 +315,23 @@ class Particles:
     time_step_s: float = 0.0
 
     def __post_init__(self):
-        _in_range("particles.fill_fraction", self.fill_fraction, 0.0, 0.95)
-        _positive("particles.diameter_m", self.diameter_m)
-        _positive("particles.density_kg_m3", self.density_kg_m3)
-        _positive("particles.youngs_modulus_pa", self.youngs_modulus_pa)
-        _in_range("particles.poisson_ratio", self.poisson_ratio, -1.0, 0.5, lo_open=True, hi_open=True)
-        _in_range("particles.restitution", self.restitution, 0.0, 1.0, lo_open=True)
-        _in_range("particles.wall_restitution", self.wall_restitution, 0.0, 1.0, lo_open=True)
-        _non_negative("particles.friction", self.friction)
-        _non_negative("particles.wall_friction", self.wall_friction)
-        _non_negative("particles.rolling_friction", self.rolling_friction)
-        _integer("particles.representative_cells", self.representative_cells, 0)
-        _integer("particles.seed", self.seed, 0, 2**63 - 1)
-        _non_negative("particles.time_step_s", self.time_step_s)
+        check_range("particles.fill_fraction", self.fill_fraction, 0.0, 0.95)
+        check_positive("particles.diameter_m", self.diameter_m)
+        check_positive("particles.density_kg_m3", self.density_kg_m3)
+        check_positive("particles.youngs_modulus_pa", self.youngs_modulus_pa)
+        check_range("particles.poisson_ratio", self.poisson_ratio, -1.0, 0.5, lo_open=True, hi_open=True)
+        check_range("particles.restitution", self.restitution, 0.0, 1.0, lo_open=True)
+        check_range("particles.wall_restitution", self.wall_restitution, 0.0, 1.0, lo_open=True)
+        check_non_negative("particles.friction", self.friction)
+        check_non_negative("particles.wall_friction", self.wall_friction)
+        check_non_negative("particles.rolling_friction", self.rolling_friction)
+        check_integer("particles.representative_cells", self.representative_cells, 0)
+        if 0 < self.representative_cells < MIN_REPRESENTATIVE_CELLS:
+            fail("particles.representative_cells", self.representative_cells,
+                 f"must be 0 (every cell) or >= {MIN_REPRESENTATIVE_CELLS} (mass and inertia "
+                 f"matching needs them)")
+        check_integer("particles.seed", self.seed, 0, 2**63 - 1)
+        check_non_negative("particles.time_step_s", self.time_step_s)
 
 
 @dataclass(frozen=True)
@@ -381,17 +351,17 @@ class Design:
         rim = self.top_platform.radius_m - 0.5 * self.top_platform.insert_diameter_m
         for i, g in enumerate(self.geometry.groups):
             if g.top_radius_m > rim:
-                _fail(f"geometry.groups[{i}].top_radius_m", g.top_radius_m,
+                fail(f"geometry.groups[{i}].top_radius_m", g.top_radius_m,
                       f"must be <= top_platform radius less half an insert = {rim:g} m")
             if g.base_radius_m > self.base_platform.diameter_m / 2:
-                _fail(f"geometry.groups[{i}].base_radius_m", g.base_radius_m,
+                fail(f"geometry.groups[{i}].base_radius_m", g.base_radius_m,
                       f"must be <= base_platform radius = {self.base_platform.diameter_m / 2:g} m")
         h = self.leg
         fixed = 2 * h.hinge.length_m + h.bellows.length_m
         for i, g in enumerate(self.geometry.groups):
             length = _leg_length(self.geometry.height_m, g)
             if length <= fixed + 2e-3:
-                _fail("geometry.height_m", self.geometry.height_m,
+                fail("geometry.height_m", self.geometry.height_m,
                       f"group {i} legs are {length:g} m long, shorter than hinges + bellows "
                       f"+ 2 mm of connectors = {fixed + 2e-3:g} m")
 
@@ -418,49 +388,49 @@ _LEG_PARTS = {"hinge": Hinge, "bellows": Bellows, "connector": Connector}
 
 def _build(cls, data: Any, name: str):
     if not isinstance(data, dict):
-        _fail(name, data, "must be a table")
+        fail(name, data, "must be a table")
     allowed = {f.name for f in fields(cls)}
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"{name}.{key}: unknown key; allowed keys are {sorted(allowed)}")
+            raise InputError(f"{name}.{key}: unknown key; allowed keys are {sorted(allowed)}")
     if cls is Payload and "inertia_kgm2" in data:
         _check_inertia("payload.inertia_kgm2", data["inertia_kgm2"])
     try:
         return cls(**data)
     except TypeError as exc:  # a missing required key
-        raise ConfigError(f"{name}: {exc}") from None
+        raise InputError(f"{name}: {exc}") from None
 
 
 def design_from_dict(data: dict) -> Design:
     """Build a :class:`Design` from nested dicts (as read from TOML); missing sections take defaults."""
     if not isinstance(data, dict):
-        _fail("design file", data, "must be a table")
+        fail("design file", data, "must be a table")
     allowed = set(_SECTIONS) | {"geometry", "leg"}
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"{key}: unknown section; allowed sections are {sorted(allowed)}")
+            raise InputError(f"{key}: unknown section; allowed sections are {sorted(allowed)}")
     kwargs = {k: _build(cls, data[k], k) for k, cls in _SECTIONS.items() if k in data}
     leg = data.get("leg", {})
     if not isinstance(leg, dict):
-        _fail("leg", leg, "must be a table")
+        fail("leg", leg, "must be a table")
     for key in leg:
         if key not in _LEG_PARTS:
-            raise ConfigError(f"leg.{key}: unknown key; allowed keys are {sorted(_LEG_PARTS)}")
+            raise InputError(f"leg.{key}: unknown key; allowed keys are {sorted(_LEG_PARTS)}")
     kwargs["leg"] = Leg(**{k: _build(c, leg[k], f"leg.{k}") for k, c in _LEG_PARTS.items() if k in leg})
     geo = data.get("geometry")
     if geo is None:
-        raise ConfigError("geometry: missing section; a design needs [geometry] with two [[geometry.groups]]")
+        raise InputError("geometry: missing section; a design needs [geometry] with two [[geometry.groups]]")
     if not isinstance(geo, dict):
-        _fail("geometry", geo, "must be a table")
+        fail("geometry", geo, "must be a table")
     for key in geo:
         if key not in ("height_m", "groups"):
-            raise ConfigError(f"geometry.{key}: unknown key; allowed keys are ['groups', 'height_m']")
+            raise InputError(f"geometry.{key}: unknown key; allowed keys are ['groups', 'height_m']")
     groups = geo.get("groups", [])
     if not isinstance(groups, list) or len(groups) != 2:
-        _fail("geometry.groups", groups, "must be exactly two [[geometry.groups]] tables")
+        fail("geometry.groups", groups, "must be exactly two [[geometry.groups]] tables")
     gs = tuple(_build(LegGroup, g, f"geometry.groups[{i}]") for i, g in enumerate(groups))
     if "height_m" not in geo:
-        raise ConfigError("geometry.height_m: missing; the vertical joint-plane distance [m] is required")
+        raise InputError("geometry.height_m: missing; the vertical joint-plane distance [m] is required")
     kwargs["geometry"] = Geometry(height_m=geo["height_m"], groups=gs)
     return Design(**kwargs)
 
@@ -477,16 +447,16 @@ def design_to_dict(design: Design) -> dict:
 
 
 def load_design(path: str | Path) -> Design:
-    """Read a design from a TOML file; raises :class:`ConfigError` on any invalid content."""
+    """Read a design from a TOML file; raises :class:`InputError` on any invalid content."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"config file {str(path)!r}: cannot be read ({exc.strerror})") from None
+        raise InputError(f"config file {str(path)!r}: cannot be read ({exc.strerror})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(path)!r}: not valid TOML ({exc})") from None
+        raise InputError(f"config file {str(path)!r}: not valid TOML ({exc})") from None
     return design_from_dict(data)
 
 

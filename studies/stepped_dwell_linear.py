@@ -22,8 +22,8 @@ from harness.frf import stepped_sine_frf
 from harness.presets import PAPER
 from harness.stepped import measure_stepped
 from mgsp_core.config import default_design
-from mgsp_core.linear import displacement_system, transmissibility
-from mgsp_core.modal import reduced_model
+from mgsp_core.structure.linear import displacement_system, transmissibility
+from mgsp_core.structure.modal import reduced_model
 
 ZETAS = (0.05, 0.02, 1.0 / 600.0)
 

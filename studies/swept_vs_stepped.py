@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
+from mgsp_core.interface import AXES
+
 PARAMETERS = {"representative_cells": 7, "particle_youngs_modulus": 6e7}
 H, AMPLITUDE, F_START, F_END = 2e-5, 1e-4, 5.0, 300.0
 DURATIONS = (4.0, 8.0, 16.0, 32.0)

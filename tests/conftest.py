@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 
 from mgsp_core.config import Leg, default_design
-from mgsp_core.modal import reduced_model
+from mgsp_core.structure.modal import reduced_model
 
 
 def light_legs(design, hinge_diameter_m=None, factor=1e-3):

@@ -7,9 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from mgsp_core import dem, dem_kernels as dk, honeycomb
-from mgsp_core.cell_experiment import CellExperiment, run_cell_experiment, shake
-from mgsp_core.config import ConfigError, Particles
+from mgsp_core.particles import bed as dem
+from mgsp_core.particles import kernels as dk
+from mgsp_core.particles import honeycomb
+from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment, shake
+from mgsp_core.config import Particles
+from mgsp_core.validation import InputError
 
 
 @pytest.mark.parametrize("axis, rolling", [("z", 0.0), ("x", 0.05)])
@@ -122,13 +125,13 @@ def test_representative_bed_particle_load_matches_full_honeycomb(design):
 
 
 def test_bad_input_is_named(design):
-    with pytest.raises(ConfigError, match="particles.fill_fraction"):
+    with pytest.raises(InputError, match="particles.fill_fraction"):
         Particles(fill_fraction=0.96)
     big = dataclasses.replace(design, particles=dataclasses.replace(design.particles,
                                                                     diameter_m=0.0095))
-    with pytest.raises(ConfigError, match="particles.diameter_m"):
+    with pytest.raises(InputError, match="particles.diameter_m"):
         dem.patch_bed(big, 1, 0.5)
-    with pytest.raises(ConfigError, match="axis"):
+    with pytest.raises(InputError, match="axis"):
         CellExperiment(fill_fraction=0.5, axis="y")
-    with pytest.raises(ConfigError, match="frequency_hz"):
+    with pytest.raises(InputError, match="frequency_hz"):
         CellExperiment(fill_fraction=0.5, frequency_hz=-1.0)

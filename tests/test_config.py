@@ -4,8 +4,9 @@ import dataclasses
 
 import pytest
 
-from mgsp_core.config import (ConfigError, Payload, default_design, design_from_dict, design_to_dict,
+from mgsp_core.config import (Payload, default_design, design_from_dict, design_to_dict,
                               load_design, save_design)
+from mgsp_core.validation import InputError
 
 
 def test_default_is_the_papers_payload(design):
@@ -25,7 +26,7 @@ def test_toml_round_trip(design, tmp_path):
 def _bad(mutate):
     data = design_to_dict(default_design())
     mutate(data)
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(InputError) as err:
         design_from_dict(data)
     return str(err.value)
 
@@ -66,16 +67,16 @@ def test_fill_fraction_range():
 
 
 def test_nan_rejected():
-    with pytest.raises(ConfigError, match="payload.mass_kg = nan: must be a finite number"):
+    with pytest.raises(InputError, match="payload.mass_kg = nan: must be a finite number"):
         Payload(mass_kg=float("nan"))
 
 
 def test_bad_toml_file(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text("[payload\nmass_kg = 1")
-    with pytest.raises(ConfigError, match="not valid TOML"):
+    with pytest.raises(InputError, match="not valid TOML"):
         load_design(path)
-    with pytest.raises(ConfigError, match="cannot be read"):
+    with pytest.raises(InputError, match="cannot be read"):
         load_design(tmp_path / "missing.toml")
 
 

@@ -13,7 +13,7 @@ from harness.presets import PAPER, QUICK, SweepSettings
 from harness.results import assemble, peak_amplification
 from harness.sweep import run_sweep
 from mgsp_core.config import default_design
-from mgsp_core.dem import choose_time_step
+from mgsp_core.particles.bed import choose_time_step
 
 
 @pytest.mark.parametrize("base", [PAPER, QUICK], ids=["paper", "quick"])

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from harness.excitation import taper
-from mgsp_core.coupled import CoupledSimulator, InputError
-from mgsp_core.linear import displacement_system
+from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
+from mgsp_core.structure.linear import displacement_system
 
 
 def tapered_sine(f_hz, amp, t_end, h, t_ramp=0.5):
@@ -102,12 +102,12 @@ def test_non_finite_input_refused_without_change(sim0, row, col, value):
     inp = np.zeros((3, 6))
     inp[row, col] = value
     name = f"base_{['', 'v', 'a'][row]}{['x', 'y', 'z', 'rx', 'ry', 'rz'][col]} = {value!r}"
-    with pytest.raises(InputError, match=name):
+    with pytest.raises(StepRefused, match=name):
         sim0.step(1e-4, inp)
     after = sim0.get_state()
     assert all(np.array_equal(before[k], after[k]) for k in before)
 
 
 def test_bad_step_size(sim0):
-    with pytest.raises(InputError, match="step size"):
+    with pytest.raises(StepRefused, match="step size"):
         sim0.step(0.0, np.zeros((3, 6)))

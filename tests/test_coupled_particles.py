@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from mgsp_core.coupled import CoupledSimulator, InputError
-from mgsp_core.geometry import suspended_body
+from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
+from mgsp_core.structure.geometry import suspended_body
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +75,7 @@ def test_too_fast_base_motion_refused_without_change(fresh):
     before = fresh.get_state()
     inp = np.zeros((3, 6))
     inp[1, 2] = 2.0 * fresh._v_limit  # base velocity beyond what the DEM step resolves
-    with pytest.raises(InputError, match="too fast for the DEM time step"):
+    with pytest.raises(StepRefused, match="too fast for the DEM time step"):
         fresh.step(1e-4, inp)
     after = fresh.get_state()
     assert all(np.array_equal(before[k], after[k]) for k in before)

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 from numba import njit
 
-from mgsp_core import dem, dem_kernels as dk, honeycomb
-from mgsp_core.config import ConfigError, Particles
+from mgsp_core.particles import bed as dem
+from mgsp_core.particles import kernels as dk
+from mgsp_core.particles import honeycomb
+from mgsp_core.config import Particles
+from mgsp_core.validation import InputError
 
 APO = 0.0047371  # inner apothem of the default cell [m]
 H = 0.010  # core height [m]
@@ -185,5 +188,5 @@ def test_time_step_rule():
     assert ts.time_step_s == pytest.approx(0.1 * min(ts.rayleigh_s, ts.hertz_s))
     assert 0.9e-6 < ts.time_step_s < 1.2e-6
     assert dem.choose_time_step(dataclasses.replace(p, time_step_s=5e-7)).time_step_s == 5e-7
-    with pytest.raises(ConfigError, match="particles.time_step_s"):
+    with pytest.raises(InputError, match="particles.time_step_s"):
         dem.choose_time_step(dataclasses.replace(p, time_step_s=1e-4))

@@ -20,12 +20,12 @@ from fmpy.validation import validate_fmu
 
 from harness.excitation import linear_sweep
 from harness.frf import WelchSettings, estimate_frf
-from mgsp_core.linear import displacement_system
+from mgsp_core.interface import AXES
+from mgsp_core.structure.linear import displacement_system
 from test_coupled import fit, tapered_sine
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.fmu
-AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 @pytest.fixture(scope="session")
@@ -129,7 +129,7 @@ def test_swept_sine_frf_equals_linear_reference(fmu, md, design, axis, out_axes)
     the ring-down short), wherever the coherence exceeds 0.99."""
     import dataclasses
 
-    from mgsp_core.modal import reduced_model
+    from mgsp_core.structure.modal import reduced_model
 
     h = 2e-5
     amp = 1e-4 if not axis.startswith("r") else 1e-3

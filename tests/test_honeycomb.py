@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from mgsp_core import honeycomb
-from mgsp_core.config import ConfigError
+from mgsp_core.particles import honeycomb
+from mgsp_core.validation import InputError
 
 
 @pytest.fixture(scope="module")
@@ -14,25 +14,43 @@ def layout(design):
     return honeycomb.honeycomb_layout(design.top_platform, design.geometry)
 
 
-def test_cells_lie_inside_the_rim_and_clear_of_the_inserts(layout, design):
+def _segment_distance(p, a, b):
+    """Distance (m,) from points p (m,) to the segments a-b (m,), all complex."""
+    ab = b - a
+    t = np.clip(((p - a) * np.conj(ab)).real / np.abs(ab) ** 2, 0.0, 1.0)
+    return np.abs(p - (a + t * ab))
+
+
+def test_cells_are_exactly_the_full_cells_clear_of_the_inserts(layout, design):
+    """An independent count in complex arithmetic: every lattice cell whose six vertices lie in
+    the rim and whose hexagon keeps half an insert diameter from each top joint, no other."""
+    from mgsp_core.structure.geometry import joint_points
+
     top = design.top_platform
-    s = top.cell_size_m
-    joints = honeycomb.top_joint_points(design.geometry)
-    rc = s / math.sqrt(3)
-    for c in layout.centres_m:
-        verts = honeycomb._hex_vertices(c, s, 0.0)
-        assert np.max(np.hypot(verts[:, 0], verts[:, 1])) <= top.radius_m + 1e-12
-        for j in joints:
-            assert honeycomb._dist_point_hexagon(j, verts) >= 0.5 * top.insert_diameter_m
-    # the count matches the disc area less the rim band and the inserts, roughly
-    cell_area = math.sqrt(3) / 2 * s * s
-    full = math.pi * top.radius_m ** 2 / cell_area
-    assert 0.8 * full < layout.n_cells < full
-    assert layout.excluded_insert >= 6 and layout.excluded_rim > 0
-    # centres on the lattice: neighbours one cell size apart
-    d = np.hypot(*(layout.centres_m[1:7] - layout.centres_m[0]).T)
-    assert np.allclose(d, s, rtol=1e-12)
-    assert layout.inner_apothem_m == pytest.approx(0.5 * (s - top.foil_thickness_m))
+    s, rim, rin = top.cell_size_m, top.radius_m, 0.5 * top.insert_diameter_m
+    n = int(rim / s) + 3
+    i, j = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1))
+    c = s * (i + j * np.exp(1j * np.pi / 3)).ravel()
+    verts = c[:, None] + s / math.sqrt(3) * np.exp(1j * (np.pi / 6 + np.arange(6) * np.pi / 3))
+    inside_rim = np.max(np.abs(verts), axis=1) <= rim
+    joints = joint_points(design.geometry)[0][:, :2] @ np.array([1.0, 1j])
+    clear = np.ones(c.size, dtype=bool)
+    for q in joints:
+        near = np.zeros(c.size, dtype=bool)
+        for k in range(6):  # within rin of an edge, or inside (every edge on its left)
+            near |= _segment_distance(q, verts[:, k], verts[:, (k + 1) % 6]) < rin
+        inside = np.all([((verts[:, (k + 1) % 6] - verts[:, k]) * np.conj(q - verts[:, k])).imag <= 0
+                         for k in range(6)], axis=0)
+        clear &= ~(near | inside)
+    expected = c[inside_rim & clear]
+    got = layout.centres_m @ np.array([1.0, 1j])
+    assert layout.n_cells == expected.size
+    assert layout.excluded_insert == np.count_nonzero(inside_rim & ~clear)
+    key = lambda z: set(zip(np.round(z.real / s, 6), np.round(z.imag / s, 6)))  # noqa: E731
+    assert key(got) == key(expected)
+    # the layout has the joints' three-fold symmetry
+    assert key(got * np.exp(2j * np.pi / 3)) == key(got)
+    assert layout.inner_apothem_m == pytest.approx(0.5 * (s - top.foil_thickness_m), rel=1e-15)
 
 
 def test_wall_normals_are_unit_and_sixty_degrees_apart():
@@ -65,12 +83,12 @@ def test_representative_weights_match_mass_first_moments_and_inertia(layout, k):
 def test_all_cells_and_bad_counts(layout):
     idx, w = honeycomb.representative_cells(layout, 0)
     assert len(idx) == layout.n_cells and np.all(w == 1.0)
-    with pytest.raises(ConfigError, match="representative_cells"):
+    with pytest.raises(InputError, match="representative_cells"):
         honeycomb.representative_cells(layout, 4)
 
 
 def test_patch_is_compact():
     c = honeycomb.patch_cells(7, 0.01)
     assert np.allclose(c[0], 0.0) and np.allclose(np.hypot(*c[1:].T), 0.01)
-    with pytest.raises(ConfigError, match="cells"):
+    with pytest.raises(InputError, match="cells"):
         honeycomb.patch_cells(0, 0.01)

@@ -12,7 +12,6 @@ from harness.results import (PAPER_PAIRS, PAPER_PEAKS, assemble, peak_amplificat
                              summary_table, write_all)
 from harness.sweep import cases
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
 F = np.linspace(5.0, 300.0, 600)
 
 

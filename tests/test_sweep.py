@@ -10,12 +10,12 @@ import pytest
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
-from harness.presets import (PAPER, QUICK, SettingsError, SweepSettings, apply_overrides,
+from harness.presets import (PAPER, QUICK, SweepSettings, apply_overrides,
                              load_toml, parse_assignment)
 from harness.results import assemble
 from harness.sweep import cases, run_sweep
+from mgsp_core.interface import AXES
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 #: two tiny zero-fill cases (coarse step, short sweep) for the resume and cluster tests
 TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.0, f_end=100.0,
@@ -111,8 +111,8 @@ def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design, estimato
     reference's response to the same input (zeta = 0.02 to keep the ring-down short), within
     1 % of |H| plus (omega h)^2 wherever the reference's coherence exceeds 0.99 (everywhere
     for the full record)."""
-    from mgsp_core.linear import displacement_system
-    from mgsp_core.modal import reduced_model
+    from mgsp_core.structure.linear import displacement_system
+    from mgsp_core.structure.modal import reduced_model
 
     s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rx"), sweep_duration_s=3.0, tail_s=1.0,
                       ramp_s=0.05, amplitude_m=1e-4, amplitude_rad=1e-3,
@@ -210,8 +210,8 @@ def test_stepped_zero_fill_equals_linear_steady_state(tmp_path, cache, design):
     below, at and above the suspension modes (zeta = 0.05). The least settle (0.1 s) is
     the decay time 1/(zeta w) at 30 Hz: the dwell rule (tolerance 0.2 %) decides how long
     each step takes."""
-    from mgsp_core.linear import transmissibility
-    from mgsp_core.modal import reduced_model
+    from mgsp_core.structure.linear import transmissibility
+    from mgsp_core.structure.modal import reduced_model
 
     s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rz"), excitation="stepped",
                       frequencies_hz=(10.0, 30.4, 90.0), settle_s=0.1, measure_s=0.1,

@@ -20,8 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mgsp_core import dem, dem_kernels as dk, honeycomb
-from mgsp_core.config import ConfigError, Design
+from mgsp_core.particles import bed as dem
+from mgsp_core.particles import kernels as dk
+from mgsp_core.particles import honeycomb
+from mgsp_core.config import Design
+from mgsp_core.validation import InputError
 
 __all__ = ["CellExperiment", "CellResult", "run_cell_experiment"]
 
@@ -41,13 +44,13 @@ class CellExperiment:
 
     def __post_init__(self):
         if self.axis not in ("z", "x"):
-            raise ConfigError(f"axis = {self.axis!r}: must be 'z' or 'x'")
+            raise InputError(f"axis = {self.axis!r}: must be 'z' or 'x'")
         for name in ("amplitude_m", "frequency_hz", "duration_s"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ConfigError(f"{name} = {v!r}: must be a finite number > 0")
+                raise InputError(f"{name} = {v!r}: must be a finite number > 0")
         if isinstance(self.cells, bool) or not isinstance(self.cells, int) or not 1 <= self.cells <= 10000:
-            raise ConfigError(f"cells = {self.cells!r}: must be an integer in [1, 10000]")
+            raise InputError(f"cells = {self.cells!r}: must be an integer in [1, 10000]")
 
 
 @dataclass

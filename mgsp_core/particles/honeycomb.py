@@ -24,10 +24,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mgsp_core.config import ConfigError, Geometry, TopPlatform
+from mgsp_core.config import MIN_REPRESENTATIVE_CELLS, Geometry, TopPlatform
+from mgsp_core.structure.geometry import joint_points
+from mgsp_core.validation import InputError
 
-__all__ = ["HoneycombLayout", "honeycomb_layout", "wall_normals", "representative_cells",
-           "load_moments", "patch_cells"]
+__all__ = ["HoneycombLayout", "honeycomb_layout", "inner_apothem_m", "hexagon_area_m2", "wall_normals",
+           "representative_cells", "load_moments", "patch_cells"]
+
+
+def inner_apothem_m(top: TopPlatform) -> float:
+    """Centre of a cell to the inner face of its wall, (s - t) / 2 [m]."""
+    return 0.5 * (top.cell_size_m - top.foil_thickness_m)
+
+
+def hexagon_area_m2(apothem_m: float) -> float:
+    """Area of a regular hexagon of apothem a, 2 sqrt(3) a^2 [m^2]."""
+    return 2.0 * math.sqrt(3.0) * apothem_m ** 2
 
 
 @dataclass(frozen=True)
@@ -40,8 +52,9 @@ class HoneycombLayout:
         Cell centres in the platform frame (origin at the platform centre) [m].
     orientation_rad : ndarray, (n,)
         Angle of each cell's first wall normal from the platform x axis [rad].
-    cell_size_m, wall_thickness_m, core_height_m : float
-        Across flats (centre spacing), foil gauge, core height [m].
+    cell_size_m, wall_thickness_m, core_height_m, inner_apothem_m : float
+        Across flats (centre spacing), foil gauge, core height, centre to a wall's inner
+        face [m].
     excluded_rim, excluded_insert : int
         Lattice cells left out because the rim or an insert cuts them.
     """
@@ -51,6 +64,7 @@ class HoneycombLayout:
     cell_size_m: float
     wall_thickness_m: float
     core_height_m: float
+    inner_apothem_m: float
     excluded_rim: int
     excluded_insert: int
 
@@ -59,14 +73,9 @@ class HoneycombLayout:
         return int(self.centres_m.shape[0])
 
     @property
-    def inner_apothem_m(self) -> float:
-        """Centre to the inner face of a wall [m]."""
-        return 0.5 * (self.cell_size_m - self.wall_thickness_m)
-
-    @property
     def inner_area_m2(self) -> float:
-        """Inner cross-section of one cell, 2 sqrt(3) a^2 with a the inner apothem [m^2]."""
-        return 2.0 * math.sqrt(3.0) * self.inner_apothem_m ** 2
+        """Inner cross-section of one cell [m^2]."""
+        return hexagon_area_m2(self.inner_apothem_m)
 
 
 def _hex_vertices(centre, size, orientation):
@@ -92,14 +101,16 @@ def _dist_point_hexagon(p, verts):
     return 0.0 if inside else best
 
 
-def top_joint_points(geometry: Geometry) -> np.ndarray:
-    """Top joint positions in the platform frame (6, 2) [m]: group rotation + k 120 deg."""
-    pts = []
-    for grp in geometry.groups:
-        for i in range(3):
-            a = grp.rotation_rad + i * 2.0 * math.pi / 3.0
-            pts.append((grp.top_radius_m * math.cos(a), grp.top_radius_m * math.sin(a)))
-    return np.array(pts)
+def _lattice(n_max: int, cell_size_m: float, orientation_rad: float) -> np.ndarray:
+    """Centres (m, 2) [m] of the lattice cells i a1 + j a2, |i|, |j| <= n_max, in ring order:
+    by distance from the origin, then by angle (rounded, so that symmetry ties are stable)."""
+    s = cell_size_m
+    a1 = s * np.array([math.cos(orientation_rad), math.sin(orientation_rad)])
+    a2 = s * np.array([math.cos(orientation_rad + math.pi / 3), math.sin(orientation_rad + math.pi / 3)])
+    pts = np.array([i * a1 + j * a2 for i in range(-n_max, n_max + 1) for j in range(-n_max, n_max + 1)])
+    rad = np.round(np.hypot(pts[:, 0], pts[:, 1]) / s, 9)
+    ang = np.round(np.mod(np.arctan2(pts[:, 1], pts[:, 0]), 2 * math.pi), 9)
+    return pts[np.lexsort((ang, rad))]
 
 
 def honeycomb_layout(top: TopPlatform, geometry: Geometry | None = None,
@@ -117,38 +128,28 @@ def honeycomb_layout(top: TopPlatform, geometry: Geometry | None = None,
     """
     s = top.cell_size_m
     rim = top.radius_m
-    a1 = s * np.array([math.cos(orientation_rad), math.sin(orientation_rad)])
-    a2 = s * np.array([math.cos(orientation_rad + math.pi / 3), math.sin(orientation_rad + math.pi / 3)])
-    nmax = int(math.ceil(2.0 * rim / s)) + 2
-    joints = top_joint_points(geometry) if geometry is not None else np.zeros((0, 2))
+    joints = joint_points(geometry)[0][:, :2] if geometry is not None else np.zeros((0, 2))
     rin = 0.5 * top.insert_diameter_m
     cells = []
     n_rim = 0
     n_ins = 0
-    for i in range(-nmax, nmax + 1):
-        for j in range(-nmax, nmax + 1):
-            c = i * a1 + j * a2
-            if np.hypot(*c) > rim + s:
-                continue
-            verts = _hex_vertices(c, s, orientation_rad)
-            if np.max(np.hypot(verts[:, 0], verts[:, 1])) > rim:
-                n_rim += 1
-                continue
-            if any(_dist_point_hexagon(p, verts) < rin for p in joints):
-                n_ins += 1
-                continue
-            cells.append(c)
+    for c in _lattice(int(math.ceil(2.0 * rim / s)) + 2, s, orientation_rad):
+        if np.hypot(*c) > rim + s:
+            continue
+        verts = _hex_vertices(c, s, orientation_rad)
+        if np.max(np.hypot(verts[:, 0], verts[:, 1])) > rim:
+            n_rim += 1
+            continue
+        if any(_dist_point_hexagon(p, verts) < rin for p in joints):
+            n_ins += 1
+            continue
+        cells.append(c)
     cells = np.array(cells).reshape(-1, 2)
-    # a fixed order: by radius, then angle (rounded so that lattice symmetry ties are stable)
-    rad = np.round(np.hypot(cells[:, 0], cells[:, 1]) / s, 9)
-    ang = np.round(np.mod(np.arctan2(cells[:, 1], cells[:, 0]), 2 * math.pi), 9)
-    order = np.lexsort((ang, rad))
-    cells = cells[order]
     return HoneycombLayout(
         centres_m=cells,
         orientation_rad=np.full(len(cells), float(orientation_rad)),
         cell_size_m=s, wall_thickness_m=top.foil_thickness_m, core_height_m=top.core_height_m,
-        excluded_rim=n_rim, excluded_insert=n_ins)
+        inner_apothem_m=inner_apothem_m(top), excluded_rim=n_rim, excluded_insert=n_ins)
 
 
 def wall_normals(orientation_rad: np.ndarray) -> np.ndarray:
@@ -164,15 +165,8 @@ def wall_normals(orientation_rad: np.ndarray) -> np.ndarray:
 def patch_cells(n: int, cell_size_m: float, orientation_rad: float = 0.0) -> np.ndarray:
     """Centres (n, 2) of a compact patch of n honeycomb cells around the origin [m]."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ConfigError(f"cells = {n!r}: must be an integer >= 1")
-    s = cell_size_m
-    a1 = s * np.array([math.cos(orientation_rad), math.sin(orientation_rad)])
-    a2 = s * np.array([math.cos(orientation_rad + math.pi / 3), math.sin(orientation_rad + math.pi / 3)])
-    m = int(math.ceil(math.sqrt(n))) + 2
-    pts = np.array([i * a1 + j * a2 for i in range(-m, m + 1) for j in range(-m, m + 1)])
-    rad = np.round(np.hypot(pts[:, 0], pts[:, 1]) / s, 9)
-    ang = np.round(np.mod(np.arctan2(pts[:, 1], pts[:, 0]), 2 * math.pi), 9)
-    return pts[np.lexsort((ang, rad))][:n]
+        raise InputError(f"cells = {n!r}: must be an integer >= 1")
+    return _lattice(int(math.ceil(math.sqrt(n))) + 2, cell_size_m, orientation_rad)[:n]
 
 
 def _moment_rows(c: np.ndarray) -> np.ndarray:
@@ -189,15 +183,22 @@ def representative_cells(layout: HoneycombLayout, k: int) -> tuple[np.ndarray, n
     """
     n = layout.n_cells
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
-        raise ConfigError(f"particles.representative_cells = {k!r}: must be an integer >= 0")
+        raise InputError(f"particles.representative_cells = {k!r}: must be an integer >= 0")
     if k == 0 or k >= n:
         return np.arange(n), np.ones(n)
-    if k < 7:
-        raise ConfigError(f"particles.representative_cells = {k!r}: must be 0 (every cell) "
-                          f"or >= 7 (mass and inertia matching needs 7 cells)")
+    if k < MIN_REPRESENTATIVE_CELLS:
+        raise InputError(f"particles.representative_cells = {k!r}: must be 0 (every cell) or >= "
+                         f"{MIN_REPRESENTATIVE_CELLS} (mass and inertia matching needs them)")
     c = layout.centres_m
     r_disc = float(np.max(np.hypot(c[:, 0], c[:, 1])))
-    # deterministic k-means from a sunflower start
+    idx, w0 = _cluster(c, k, r_disc)
+    return idx, _match_moments(c, idx, w0, r_disc)
+
+
+def _cluster(c: np.ndarray, k: int, r_disc: float) -> tuple[np.ndarray, np.ndarray]:
+    """A deterministic k-means partition of the centres c (n, 2) [m] from a sunflower start
+    over the disc of radius r_disc [m]: each cluster's most central cell (ascending indices)
+    and the cluster sizes."""
     j = np.arange(k)
     rr = r_disc * np.sqrt((j + 0.5) / k)
     th = j * math.pi * (3.0 - math.sqrt(5.0))
@@ -213,9 +214,14 @@ def representative_cells(layout: HoneycombLayout, k: int) -> tuple[np.ndarray, n
     lab = np.argmin(d2, axis=1)
     idx = np.array([int(np.argmin(np.where(lab == q, d2[:, q], np.inf))) for q in range(k)])
     w0 = np.array([np.count_nonzero(lab == q) for q in range(k)], dtype=float)
-    idx_order = np.argsort(idx)
-    idx = idx[idx_order]
-    w0 = w0[idx_order]
+    order = np.argsort(idx)
+    return idx[order], w0[order]
+
+
+def _match_moments(c: np.ndarray, idx: np.ndarray, w0: np.ndarray, r_disc: float) -> np.ndarray:
+    """Weights (k,) closest to w0 (relative change, least squares) whose weighted count, first
+    and second moments of the centres c[idx] equal those of all centres c; kept positive."""
+    k = len(idx)
     a = _moment_rows(c[idx])
     b = _moment_rows(c).sum(axis=1)
     # scale the rows for conditioning: moments in units of the disc radius
@@ -234,7 +240,7 @@ def representative_cells(layout: HoneycombLayout, k: int) -> tuple[np.ndarray, n
         bb = np.concatenate([big * b, np.ones(k)])
         res = lsq_linear(aa, bb, bounds=(0.05, np.inf), method="bvls", tol=1e-14)
         w = res.x * w0
-    return idx, w
+    return w
 
 
 def load_moments(centres_m: np.ndarray, weights: np.ndarray, local_xyz_m: np.ndarray,

@@ -19,13 +19,11 @@ import math
 import control
 import numpy as np
 
-from .modal import ReducedModel
+from mgsp_core.interface import AXES
+from mgsp_core.structure.modal import ReducedModel
 
-__all__ = ["AXES", "modal_transmissibility", "displacement_system", "base_motion_system",
+__all__ = ["modal_transmissibility", "displacement_system", "base_motion_system",
            "frequency_response", "transmissibility"]
-
-#: names of the six DOFs, in order
-AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:

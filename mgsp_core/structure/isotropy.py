@@ -16,9 +16,10 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from .config import ConfigError, Design, Geometry, LegGroup
-from .fem import build_fe_model
-from .geometry import ideal_stiffness, point_map, suspended_body
+from mgsp_core.config import Design, Geometry, LegGroup
+from mgsp_core.validation import InputError
+from mgsp_core.structure.fem import build_fe_model
+from mgsp_core.structure.geometry import ideal_stiffness, point_map, suspended_body
 
 __all__ = ["isotropy_residual", "condensed_matrices", "solve_design"]
 
@@ -74,7 +75,7 @@ def solve_design(design: Design, model: str = "fe", target_hz: float | None = No
     """The design with geometry and leg stiffnesses solved for dynamic isotropy.
 
     Starts from the design's own geometry and keeps to ``design.design`` bounds
-    (heights, smallest radius, rim margins). Raises ConfigError when no isotropic
+    (heights, smallest radius, rim margins). Raises InputError when no isotropic
     design is found within them.
     """
     t = design.design
@@ -89,14 +90,14 @@ def solve_design(design: Design, model: str = "fe", target_hz: float | None = No
     def fun(p):
         try:
             return isotropy_residual(_with_params(design, p), model, target)
-        except (ConfigError, ValueError):
+        except (InputError, ValueError):
             return np.full(21, 10.0)
 
     sol = least_squares(fun, p0, bounds=(lo, hi), x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14,
                         max_nfev=2000)
     out = _with_params(design, sol.x)
     if np.max(np.abs(sol.fun)) > 1e-3:
-        raise ConfigError(f"design: no dynamically isotropic geometry within the bounds "
+        raise InputError(f"design: no dynamically isotropic geometry within the bounds "
                           f"(largest scaled residual {np.max(np.abs(sol.fun)):.3g}); widen design bounds "
                           f"or change the payload, legs or target_frequency_hz = {target:g}")
     return out

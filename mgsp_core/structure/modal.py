@@ -22,9 +22,9 @@ import numpy as np
 from scipy.linalg import eigh
 from threadpoolctl import threadpool_limits
 
-from .config import Design
-from .fem import FEModel, build_fe_model
-from .geometry import point_map
+from mgsp_core.config import Design
+from mgsp_core.structure.fem import FEModel, build_fe_model
+from mgsp_core.structure.geometry import point_map
 
 __all__ = ["ReducedModel", "reduce", "reduced_model"]
 

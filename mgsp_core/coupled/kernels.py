@@ -1,7 +1,7 @@
 """Numba kernels of the coupled FEM-DEM step: modal equations and particles advanced together.
 
 Plain ``@njit(cache=True)`` functions over SI arrays, no I/O, no allocation in the loop.
-The layer :mod:`mgsp_core.coupled` builds the arrays.
+The layer :mod:`mgsp_core.coupled.simulator` builds the arrays.
 
 Per sub-step of dt (tau from the communication step's start):
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dem_kernels import P_R, dem_step
+from mgsp_core.particles.kernels import P_R, dem_step
 
 # ledger indices
 L_WORK_BASE = 0  # work done by the base on the structure [J]
@@ -224,7 +224,6 @@ def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench,
     work: (11, max(6, n)) scratch; out (24,): :func:`outputs` at the step end.
     """
     om2, c, phi_top, rigid_top, part, m_rigid = model
-    n = q.shape[0]
     e0 = _structure_energy(model, q, qd, base[1])
     for k in range(6):
         base[0, k] = inp[0, k]

@@ -1,6 +1,6 @@
 """The particle bed: design dataclasses -> DEM arrays, time step, state, energy ledger.
 
-The thin layer over :mod:`mgsp_core.dem_kernels`.  Typical use::
+The thin layer over :mod:`mgsp_core.particles.kernels`.  Typical use::
 
     bed = bed_from_design(design)               # representative cells of the honeycomb
     bed.prime(p_ref)                            # forces at the initial state
@@ -27,9 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mgsp_core import dem_kernels as dk
-from mgsp_core import honeycomb, packing
-from mgsp_core.config import ConfigError, Design, Particles, TopPlatform
+from mgsp_core import cache
+from mgsp_core.particles import kernels as dk
+from mgsp_core.particles import honeycomb
+from mgsp_core.particles import packing
+from mgsp_core.config import Design, Particles, TopPlatform
+from mgsp_core.validation import InputError
 
 __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "contact_parameters",
            "ParticleBed", "build_bed", "bed_from_design", "patch_bed", "SETTLE_RESTITUTION",
@@ -78,7 +81,7 @@ def damping_beta(restitution: float) -> float:
 
     e = float(restitution)
     if not 0.0 < e <= 1.0:
-        raise ConfigError(f"restitution = {e!r}: must lie in (0, 1]")
+        raise InputError(f"restitution = {e!r}: must lie in (0, 1]")
     if e == 1.0:
         return 0.0
     b0 = math.log(e) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
@@ -86,7 +89,7 @@ def damping_beta(restitution: float) -> float:
     while rebound_ratio(lo) > e:
         lo = -1.0 + 0.5 * (1.0 + lo) if lo > -0.999 else lo * 1.5
         if lo < -50:
-            raise ConfigError(f"restitution = {e!r}: too small for the clipped Hertz model")
+            raise InputError(f"restitution = {e!r}: too small for the clipped Hertz model")
     return brentq(lambda b: rebound_ratio(b) - e, lo, 0.0, xtol=1e-13, rtol=1e-13)
 
 
@@ -126,7 +129,7 @@ def choose_time_step(p: Particles, impact_speed_m_s: float = DEFAULT_IMPACT_SPEE
     if p.time_step_s > 0.0:
         dt = p.time_step_s
         if dt > 0.5 * min(t_r, t_h):
-            raise ConfigError(f"particles.time_step_s = {dt!r}: must be <= half the shorter of "
+            raise InputError(f"particles.time_step_s = {dt!r}: must be <= half the shorter of "
                               f"the Rayleigh time {t_r:.3g} s and the Hertz time {t_h:.3g} s")
         return TimeStep(dt, t_r, t_h, v, dt / min(t_r, t_h), True)
     return TimeStep(safety * min(t_r, t_h), t_r, t_h, v, safety, False)
@@ -166,10 +169,10 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
 
 def _check_fits(p: Particles, inner_apothem_m: float, cell_height_m: float) -> None:
     if p.diameter_m >= 2.0 * inner_apothem_m:
-        raise ConfigError(f"particles.diameter_m = {p.diameter_m!r}: must be < the cell's inner "
+        raise InputError(f"particles.diameter_m = {p.diameter_m!r}: must be < the cell's inner "
                           f"width across flats {2 * inner_apothem_m:g} m")
     if p.diameter_m >= cell_height_m:
-        raise ConfigError(f"particles.diameter_m = {p.diameter_m!r}: must be < the core height "
+        raise InputError(f"particles.diameter_m = {p.diameter_m!r}: must be < the core height "
                           f"{cell_height_m:g} m")
 
 
@@ -177,13 +180,11 @@ _PACK_CACHE: dict = {}
 
 
 def _pack_cache_file(key: tuple) -> Path:
-    """Where a settled packing is kept on disk: ~/.cache/mgsp/packings/<hash>.npz, the hash over
-    the parameters and the sources that make the packing (a changed source makes a new file)."""
+    """Where a settled packing is kept on disk: ``<cache root>/packings/<hash>.npz``, the hash over
+    the parameters and the package's sources (a changed source makes a new file)."""
     h = hashlib.sha256(repr(key).encode())
-    here = Path(__file__).resolve().parent
-    for name in ("dem_kernels.py", "packing.py", "dem.py"):
-        h.update((here / name).read_bytes())
-    return Path(os.path.expanduser("~")) / ".cache" / "mgsp" / "packings" / f"{h.hexdigest()[:24]}.npz"
+    h.update(cache.source_digest(Path(__file__).resolve().parents[1]).encode())
+    return cache.root() / "packings" / f"{h.hexdigest()[:24]}.npz"
 
 
 def _packings(p: Particles, prm: np.ndarray, wall_n: np.ndarray, cell_height_m: float,
@@ -223,7 +224,7 @@ class ParticleBed:
     Attributes
     ----------
     arrays : tuple
-        The kernels' ``bed`` tuple (:data:`mgsp_core.dem_kernels.BED_FIELDS`).
+        The kernels' ``bed`` tuple (:data:`mgsp_core.particles.kernels.BED_FIELDS`).
     geom : tuple
         ``(cell_pos (C,3) [m], wall_n (C,6,3), weights (C,))``.
     prm : ndarray (N_PRM,)
@@ -291,7 +292,7 @@ class ParticleBed:
         return out
 
     def step(self, p_ref_m, u, ud, out, acc) -> None:
-        """One DEM step (python-level call of :func:`mgsp_core.dem_kernels.dem_step`)."""
+        """One DEM step (python-level call of :func:`mgsp_core.particles.kernels.dem_step`)."""
         dk.dem_step(self.arrays, self.geom, self.prm, np.asarray(p_ref_m, dtype=float),
                     u, ud, out, acc)
 
@@ -337,7 +338,7 @@ def build_bed(p: Particles, top: TopPlatform, centres_m: np.ndarray, weights: np
     ``per_cell`` fixes the particle count per cell instead (benchmarks); every cell then
     holds that many particles whatever the fill fraction.
     """
-    apo = 0.5 * (top.cell_size_m - top.foil_thickness_m)
+    apo = honeycomb.inner_apothem_m(top)
     h = top.core_height_m
     _check_fits(p, apo, h)
     ts = choose_time_step(p, impact_speed_m_s)

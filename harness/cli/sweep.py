@@ -12,8 +12,9 @@ import sys
 import time
 from pathlib import Path
 
-from .presets import AXES, ESTIMATORS, EXCITATIONS, FMU_PARAMETERS, PRESETS, SettingsError, \
+from harness.presets import ESTIMATORS, EXCITATIONS, FMU_PARAMETERS, PRESETS, \
     apply_overrides, load_toml, parse_assignment, preset
+from mgsp_core.interface import AXES
 
 __all__ = ["add_parser", "add_settings_arguments", "run", "settings_from_args"]
 
@@ -106,22 +107,18 @@ def settings_from_args(args):
 
 def run(args) -> int:
     """Run the sweep an argparse namespace describes; 0 on success, 2 on a bad setting."""
-    from .sweep import cases
+    from harness.sweep import cases
 
-    try:
-        settings = settings_from_args(args)
-    except SettingsError as exc:
-        print(f"mgsp sweep: error: {exc}", file=sys.stderr)
-        return 2
+    settings = settings_from_args(args)
     grid = cases(settings)
     if args.dry_run:
         print(settings.to_dict())
         for c in grid:
             print(c.name())
         return 0
-    from .figures import paper_figures
-    from .results import assemble, summary_table, write_all
-    from .sweep import run_sweep
+    from harness.figures import paper_figures
+    from harness.results import assemble, summary_table, write_all
+    from harness.sweep import run_sweep
 
     out = Path(args.out)
     t0 = time.perf_counter()

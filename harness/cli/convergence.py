@@ -13,15 +13,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from .presets import SettingsError
-from .sweep_command import add_settings_arguments, settings_from_args
+from harness.cli.sweep import add_settings_arguments, settings_from_args
+from mgsp_core.validation import check_range
 
 __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``convergence`` on an argparse subparsers object."""
-    from .convergence import VARIANTS
+    from harness.convergence import VARIANTS
 
     p = subparsers.add_parser("convergence", help="one-at-a-time fidelity changes of a preset: "
                               "do the peak amplifications move?", description=__doc__,
@@ -38,16 +38,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """Run the study an argparse namespace describes; 0 on success, 2 on a bad setting."""
-    from .convergence import check_variants, convergence_table, run_convergence
+    from harness.convergence import check_variants, convergence_table, run_convergence
 
-    try:
-        variants = check_variants(v.strip() for v in args.variants.split(",") if v.strip())
-        if not 0 < args.bound < 1:
-            raise SettingsError(f"--bound = {args.bound:g}: must be between 0 and 1")
-        base = settings_from_args(args)
-    except SettingsError as exc:
-        print(f"mgsp convergence: error: {exc}", file=sys.stderr)
-        return 2
+    variants = check_variants(v.strip() for v in args.variants.split(",") if v.strip())
+    check_range("--bound", args.bound, 0.0, 1.0, lo_open=True, hi_open=True)
+    base = settings_from_args(args)
     out = Path(args.out)
     res = run_convergence(base, out, variants=variants, scheduler=args.scheduler,
                           cache_dir=args.cache, progress=not args.no_progress)

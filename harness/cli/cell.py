@@ -1,18 +1,15 @@
-"""``mgsp cell``: the shaken particle-damper cell experiment from the command line.
+"""``mgsp cell``: the shaken particle-damper cell experiment.
 
     mgsp cell --fill PHI --axis {z,x} --amplitude A_M --frequency F_HZ --duration T_S
               [--cells N] [--config FILE] [--json] [--plot FILE]
-
-Wire-up: ``add_parser(subparsers)`` registers the subcommand, ``run(args)`` executes it.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 
-__all__ = ["add_parser", "run", "plot_energy"]
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -36,51 +33,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def plot_energy(result, path) -> None:
-    """Energy over time of a :class:`~mgsp_core.cell_experiment.CellResult` to ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    h = result.history
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    if len(h):
-        t = h[:, 0]
-        e = h[:, 5:10].sum(axis=1)
-        ax.plot(t, h[:, 1], label="work by the walls")
-        ax.plot(t, h[:, 2], label="dissipated, normal")
-        ax.plot(t, h[:, 3], label="dissipated, tangential")
-        if abs(h[-1, 4]) > 0:
-            ax.plot(t, h[:, 4], label="dissipated, rolling")
-        ax.plot(t, e - e[0], label="particle energy change (from first sample)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("energy [J]")
-    x = result.experiment
-    ax.set_title(f"fill {x.fill_fraction:g}, {x.axis}, {x.amplitude_m:g} m at {x.frequency_hz:g} Hz, "
-                 f"{result.settings['particles']} particles")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def run(args) -> int:
-    from mgsp_core.cell_experiment import CellExperiment, run_cell_experiment
-    from mgsp_core.config import ConfigError, default_design, load_design
+    from harness.figures import plot_cell_energy
+    from mgsp_core.config import default_design, load_design
+    from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment
 
-    try:
-        design = load_design(args.config) if args.config else default_design()
-        exp = CellExperiment(fill_fraction=args.fill, axis=args.axis, amplitude_m=args.amplitude,
-                             frequency_hz=args.frequency, duration_s=args.duration,
-                             cells=args.cells)
-        res = run_cell_experiment(design, exp)
-    except (ConfigError, ValueError) as exc:
-        print(f"mgsp cell: {exc}", file=sys.stderr)
-        return 2
+    design = load_design(args.config) if args.config else default_design()
+    exp = CellExperiment(fill_fraction=args.fill, axis=args.axis, amplitude_m=args.amplitude,
+                         frequency_hz=args.frequency, duration_s=args.duration, cells=args.cells)
+    res = run_cell_experiment(design, exp)
     if args.plot:
-        plot_energy(res, args.plot)
+        plot_cell_energy(res, args.plot)
     if args.json:
         print(json.dumps(res.to_json(), indent=2))
         return 0
@@ -103,10 +66,3 @@ def run(args) -> int:
           f"({res.particle_steps / max(res.wall_time_s, 1e-12):.3g} per s, compilation excluded)")
     return 0
 
-
-if __name__ == "__main__":  # pragma: no cover - for running without the lead's cli wiring
-    parser = argparse.ArgumentParser(prog="mgsp")
-    sub = parser.add_subparsers()
-    add_parser(sub)
-    a = parser.parse_args(["cell"] + sys.argv[1:])
-    sys.exit(a.func(a))

@@ -2,7 +2,7 @@
 
 Deterministic: the same parameters and seed give bitwise the same bed.  Particles start
 on a jittered triangular lattice (spacing 1.1 d) stacked in a column above the floor,
-fall under gravity and come to rest by the DEM itself (:mod:`mgsp_core.dem_kernels`,
+fall under gravity and come to rest by the DEM itself (:mod:`mgsp_core.particles.kernels`,
 with a dissipative settling restitution supplied by the caller); the column may be
 taller than the cell (the ceiling is raised while settling).  Positions are returned in
 the cell frame: origin at the cell centre, z = 0 at the core mid-plane, floor at -h/2.
@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mgsp_core import dem_kernels as dk
+from mgsp_core.particles import honeycomb
+from mgsp_core.particles import kernels as dk
 
 __all__ = ["SettledBeds", "lattice_column", "settle", "fill_count"]
 
@@ -137,7 +138,7 @@ def settle(prm: np.ndarray, wall_n: np.ndarray, n: int, n_packings: int, cell_he
                                 max_time_s, rest_speed_m_s)
         pos[:, :, 2] += shift
     height = (pos[:, :, 2].max(axis=1) + r - floor) if n else np.zeros(n_packings)
-    area = 2.0 * math.sqrt(3.0) * apo ** 2
+    area = honeycomb.hexagon_area_m2(apo)
     vol = n * 4.0 / 3.0 * math.pi * r ** 3
     sf = np.where(height > 0, vol / (area * np.maximum(height, 1e-300)), 0.0)
     return SettledBeds(pos, height, sf, t)
@@ -154,7 +155,7 @@ def fill_count(prm: np.ndarray, wall_n: np.ndarray, fill: float, cell_height_m: 
         return 0
     r = prm[dk.P_R]
     apo = prm[dk.P_APO]
-    area = 2.0 * math.sqrt(3.0) * apo ** 2
+    area = honeycomb.hexagon_area_m2(apo)
     vp = 4.0 / 3.0 * math.pi * r ** 3
     guess = int(math.ceil(1.3 * 0.6 * area * fill * cell_height_m / vp)) + 12
     beds = settle(prm, wall_n, guess, 1, cell_height_m, seed)

@@ -22,13 +22,14 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from . import coupled_kernels as ck
-from . import dem_kernels as dk
-from .config import Design
-from .linear import AXES
-from .modal import ReducedModel, reduced_model
+from mgsp_core.coupled import kernels as ck
+from mgsp_core.particles import kernels as dk
+from mgsp_core.config import Design
+from mgsp_core.interface import AXES
+from mgsp_core.structure.modal import ReducedModel, reduced_model
+from mgsp_core.validation import InputError
 
-__all__ = ["CoupledSimulator", "InputError", "MAX_STRUCTURAL_STEP_S", "RELAX_TIME_S"]
+__all__ = ["CoupledSimulator", "StepRefused", "MAX_STRUCTURAL_STEP_S", "RELAX_TIME_S"]
 
 #: longest sub-step of the modal equations without particles [s] (the ledger's quadrature)
 MAX_STRUCTURAL_STEP_S = 1e-4
@@ -36,7 +37,7 @@ MAX_STRUCTURAL_STEP_S = 1e-4
 RELAX_TIME_S = 0.02
 
 
-class InputError(ValueError):
+class StepRefused(InputError):
     """A communication step refused: the message names the input and why."""
 
 
@@ -81,7 +82,7 @@ class CoupledSimulator:
         self.out = np.zeros(24)  # outputs at the current time (see coupled_kernels.outputs)
         self.bed = None
         if design.particles.fill_fraction > 0.0:
-            from .dem import bed_from_design
+            from mgsp_core.particles.bed import bed_from_design
 
             self.bed = bed_from_design(design, frame_origin_m=rm.platform_centre_m)
             self._dt_dem = self.bed.dt  # the DEM's own choice, or design.particles.time_step_s
@@ -189,7 +190,7 @@ class CoupledSimulator:
         v_top = self._rig @ (np.abs(inp[1]) + np.abs(inp[2]) * h) + np.abs(self._phi @ self.qd)
         speed = float(np.linalg.norm(v_top[:3]) + np.linalg.norm(v_top[3:]) * self._reach)
         if speed > self._v_limit:
-            raise InputError(
+            raise StepRefused(
                 f"base motion too fast for the DEM time step: wall speed up to {speed:.3g} m/s in this "
                 f"step, but a step of {self._dt_dem:.3g} s resolves impacts only up to "
                 f"{self._v_limit:.3g} m/s (contact time >= 10 steps); lower the base motion "
@@ -201,17 +202,17 @@ class CoupledSimulator:
         base_motion (3, 6): the base's displacement [m, rad], velocity [m/s, rad/s] and
         acceleration [m/s^2, rad/s^2] at the step start. Returns the outputs at the step end
         (24,): payload CM displacement from equilibrium, velocity, acceleration and the
-        reaction on the base (see :func:`mgsp_core.coupled_kernels.outputs`). A refused step
-        (:class:`InputError`) changes nothing.
+        reaction on the base (see :func:`mgsp_core.coupled.kernels.outputs`). A refused step
+        (:class:`StepRefused`) changes nothing.
         """
         if not (h > 0.0 and math.isfinite(h)):
-            raise InputError(f"step size = {h!r}: must be a finite number > 0 s")
+            raise StepRefused(f"step size = {h!r}: must be a finite number > 0 s")
         inp = self._inp
         inp[:] = base_motion
         if not math.isfinite(inp.sum()):
             row, col = np.argwhere(~np.isfinite(inp))[0]
             kind = ("displacement", "velocity", "acceleration")[row]
-            raise InputError(f"base_{('', 'v', 'a')[row]}{AXES[col]} = {float(inp[row, col])!r}: "
+            raise StepRefused(f"base_{('', 'v', 'a')[row]}{AXES[col]} = {float(inp[row, col])!r}: "
                              f"the base {kind} must be finite")
         self.check_step(h, inp)
         self._advance(h, inp)

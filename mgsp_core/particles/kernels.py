@@ -1,7 +1,7 @@
 """Numba kernels of the discrete element model (DEM) of the damping particles.
 
 Plain ``@njit(cache=True)`` functions over SI arrays: no I/O, no configuration objects,
-no allocation inside the step.  The thin layer :mod:`mgsp_core.dem` builds the arrays.
+no allocation inside the step.  The thin layer :mod:`mgsp_core.particles.bed` builds the arrays.
 
 Model (see ``docs/particles.md``): monodisperse spheres in closed hexagonal cells (six
 wall planes, a floor and a ceiling), Hertz normal force with restitution damping (clipped

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Design, Geometry
+from mgsp_core.config import Design, Geometry
 
 __all__ = [
     "RigidBody",

@@ -10,12 +10,12 @@ import math
 import numpy as np
 from scipy.linalg import eigh
 
-from .config import Design, design_to_dict
-from .geometry import (RigidBody, dii, joint_points, leg_axial_stiffness, natural_frequencies_hz,
+from mgsp_core.config import Design, design_to_dict
+from mgsp_core.structure.geometry import (RigidBody, dii, joint_points, leg_axial_stiffness, natural_frequencies_hz,
                        payload_body, point_map, suspended_body)
-from .isotropy import condensed_matrices
-from .linear import AXES
-from .modal import reduced_model
+from mgsp_core.structure.isotropy import condensed_matrices
+from mgsp_core.interface import AXES
+from mgsp_core.structure.modal import reduced_model
 
 __all__ = ["design_summary", "describe_mode"]
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Design
-from .geometry import joint_points, leg_vectors, point_map, suspended_body
+from mgsp_core.config import Design
+from mgsp_core.structure.geometry import joint_points, leg_vectors, point_map, suspended_body
 
 __all__ = ["Section", "FEModel", "beam_element", "leg_sections", "build_fe_model"]
 

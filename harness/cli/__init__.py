@@ -1,0 +1,37 @@
+"""The ``mgsp`` command line: a small front end over the library's functions.
+
+One module per subcommand (:mod:`~harness.cli.design`, :mod:`~harness.cli.linear_frf`,
+:mod:`~harness.cli.cell`, :mod:`~harness.cli.sweep`, :mod:`~harness.cli.convergence`),
+each registering its options with ``add_parser`` and running with ``run(args)``; the
+work is done by library functions, the modules only parse, call and print. Every input
+error (:class:`mgsp_core.validation.InputError`) becomes one line on stderr and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from harness.cli import cell, convergence, design, linear_frf, sweep
+from mgsp_core.validation import InputError
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="mgsp", description="MGSP: a particle-damped vibration "
+                                "isolator (FE + DEM), its co-simulation FMU and FRF harness")
+    sub = p.add_subparsers(dest="command", required=True)
+    for command in (design, linear_frf, cell, sweep, convergence):
+        command.add_parser(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"mgsp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
