@@ -84,7 +84,8 @@ class TopPlatform:
     """The top platform: an aluminium honeycomb sandwich disc, rigid, with the leg-joint inserts.
 
     Defaults: aluminium 5052 hexagonal core 3/8 in (9.525 mm) cell, 0.002 in (0.0508 mm) foil,
-    10 mm core, 0.5 mm 6061 face sheets; typical catalogue values (see ``physics-facts``).
+    10 mm core, 0.5 mm 6061 face sheets: typical catalogue values (aluminium cores come in
+    1/8 to 3/8 in cells with 0.025 to 0.127 mm foil).
     The core's density follows from its geometry (double foil on the ribbon walls).
     """
 

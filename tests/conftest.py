@@ -1,8 +1,13 @@
-"""Shared fixtures: designs and reduced models built once per test session."""
+"""Shared fixtures and helpers: designs and reduced models built once per test session,
+tapered sine inputs and a sine fit."""
 
 import dataclasses
+import math
 
+import numpy as np
 import pytest
+
+from harness.excitation import taper
 
 from mgsp_core.config import Leg, default_design
 from mgsp_core.structure.modal import reduced_model
@@ -28,3 +33,19 @@ def design():
 @pytest.fixture(scope="session")
 def reduced(design):
     return reduced_model(design)
+
+
+def tapered_sine(f_hz, amp, t_end, h, t_ramp=0.5):
+    """Time and base displacement, velocity and acceleration (n+1,) of a C2-tapered sine."""
+    t = np.arange(int(round(t_end / h)) + 1) * h
+    w = 2 * math.pi * f_hz
+    g, dg, d2g = taper(t, t_end, t_ramp)
+    s, c = np.sin(w * t), np.cos(w * t)
+    return t, amp * g * s, amp * (dg * s + g * w * c), amp * (d2g * s + 2 * dg * w * c - g * w * w * s)
+
+
+def fit(t, y, f_hz):
+    """Amplitude and phase [rad] of the least-squares sine at f_hz [Hz] through y(t)."""
+    w = 2 * math.pi * f_hz
+    c = np.linalg.lstsq(np.column_stack([np.sin(w * t), np.cos(w * t)]), y, rcond=None)[0]
+    return np.hypot(*c), math.atan2(c[1], c[0])

@@ -26,10 +26,28 @@ def test_design_json_contract(capsys):
     assert s["suspended"]["mass_kg"] > s["payload"]["mass_kg"]
 
 
-def test_design_text(capsys):
+def test_design_text_reports_the_summary(capsys, design):
+    """The text report carries the summary's numbers (to their printed precision)."""
+    from mgsp_core.structure.summary import design_summary
+
     assert main(["design"]) == 0
-    out = capsys.readouterr().out
-    assert "DII" in out and "mode 6" in out
+    lines = capsys.readouterr().out.splitlines()
+    s = design_summary(design)
+    freq_lines = [line for line in lines if "natural frequencies [Hz]:" in line]
+    assert len(freq_lines) == 2
+    for line, model in zip(freq_lines, ("ideal", "fe")):
+        printed = [float(x) for x in line.split(":", 1)[1].split(",")]
+        np.testing.assert_allclose(printed, s["natural_frequencies_hz"][model], rtol=0, atol=5e-4)
+    dii = [float(line.rsplit("=", 1)[1]) for line in lines if "DII =" in line]
+    np.testing.assert_allclose(dii, [s["dii"]["ideal"], s["dii"]["fe"]], rtol=0, atol=5e-6)
+    modes = [line for line in lines if line.strip().startswith("mode ")]
+    assert [m.split(":", 1)[1].strip() for m in modes] == s["modes"]["ideal"] + s["modes"]["fe"]
+    height = [line for line in lines if "platform separation H" in line][0]
+    assert float(height.split("=")[1].split()[0]) == pytest.approx(design.geometry.height_m * 1e3, abs=5e-4)
+    for i, grp in enumerate(design.geometry.groups):
+        row = [line for line in lines if line.strip().startswith(f"group {i}:")][0]
+        assert f"top radius {grp.top_radius_m * 1e3:.3f} mm" in row
+        assert f"{grp.axial_stiffness_n_per_m / 1e3:.3f} kN/m" in row
 
 
 def test_design_solve_and_save(tmp_path, capsys):
@@ -58,7 +76,7 @@ def test_bad_options(tmp_path, capsys):
         main(["linear-frf", "--input", "w", "--out", str(tmp_path)])
     assert "invalid choice: 'w'" in capsys.readouterr().err
     assert main(["linear-frf", "--input", "x", "--fmin", "50", "--fmax", "10", "--out", str(tmp_path)]) == 2
-    assert "--fmin 50" in capsys.readouterr().err
+    assert "--fmin = 50.0: need 0 < fmin < fmax = 10 Hz" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"
     bad.write_text("[payload]\nmass_kg = -3.0\n")
     assert main(["design", "--config", str(bad)]) == 2

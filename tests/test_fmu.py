@@ -22,7 +22,7 @@ from harness.excitation import linear_sweep
 from harness.frf import WelchSettings, estimate_frf
 from mgsp_core.interface import AXES
 from mgsp_core.structure.linear import displacement_system
-from test_coupled import fit, tapered_sine
+from conftest import fit, tapered_sine
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.fmu
@@ -55,7 +55,9 @@ class Slave:
         self.s.setupExperiment(startTime=0.0)
         self.s.enterInitializationMode()
         for k, v in self.params.items():
-            if isinstance(v, int):
+            if isinstance(v, str):
+                self.s.setString([self.vr[k]], [v])
+            elif isinstance(v, int):
                 self.s.setInteger([self.vr[k]], [v])
             else:
                 self.s.setReal([self.vr[k]], [v])
@@ -322,8 +324,8 @@ def test_config_file_parameter(fmu, md, unzip, tmp_path, design, capsys):
     heavy = tmp_path / "heavy.toml"
     save_design(dataclasses.replace(design, payload=dataclasses.replace(design.payload, mass_kg=20.0)), heavy)
 
-    def response():
-        s = Slave(fmu, md, unzip, name="cfg")
+    def response(**params):
+        s = Slave(fmu, md, unzip, name="cfg", **params)
         ys = []
         for k in range(300):
             s.step(1e-4, sine_inputs("z", 1e-4, 80.0, s.t))
@@ -331,33 +333,8 @@ def test_config_file_parameter(fmu, md, unzip, tmp_path, design, capsys):
         s.free()
         return np.sqrt(np.mean(np.square(ys)))
 
-    base = response()
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName="cfg2")
-    s.instantiate(loggingOn=True)
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s.setString([vr["config_file"]], [str(heavy)])
-    s.exitInitializationMode()
-    t = 0.0
-    ys = []
-    for k in range(300):
-        vals = sine_inputs("z", 1e-4, 80.0, t)
-        s.setReal([vr[n] for n in vals], list(vals.values()))
-        s.doStep(t, 1e-4)
-        t += 1e-4
-        ys.append(s.getReal([vr["payload_az"]])[0])
-    heavy_y = np.sqrt(np.mean(np.square(ys)))
-    s.terminate()
-    s.freeInstance()
-    assert heavy_y < 0.8 * base, "the design file's heavier payload (RMS payload acceleration)"
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName="cfg3")
-    s.instantiate(loggingOn=True)
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.setString([vr["config_file"]], [str(tmp_path / "missing.toml")])
+    assert response(config_file=str(heavy)) < 0.8 * response(), \
+        "the design file's heavier payload (RMS payload acceleration)"
     with pytest.raises(FMICallException):
-        s.exitInitializationMode()
+        Slave(fmu, md, unzip, name="missing", config_file=str(tmp_path / "missing.toml"))
     assert "missing.toml" in capsys.readouterr().out

@@ -128,11 +128,17 @@ def test_high_frequency_roll_off_40_db_per_decade(design):
         assert slope == pytest.approx(-40.0, abs=1.0), f"roll-off of DOF {i}: {slope:.2f} dB/decade"
 
 
-def test_direct_peak_about_300(reduced):
+def test_direct_peak_is_one_over_two_zeta(reduced):
+    """Z/Z at resonance: the base-excited oscillator's peak 1/(2 zeta) (300 for zeta = 1/600),
+    times the Z participation of the suspension modes (they sum to the static 1 less the legs'
+    share). The suspension modes lie within 0.011 Hz of each other, a fifth of the half-power
+    band f/600, which moves the combined peak by less than 0.5 %."""
     f = np.linspace(29.5, 31.5, 20001)
-    h = np.abs(modal_transmissibility(reduced, f))
-    peak = h[2, 2].max()
-    assert 250 < peak < 350, f"Z/Z peak {peak}"
+    peak = np.abs(modal_transmissibility(reduced, f))[2, 2].max()
+    suspension = reduced.frequencies_hz < 40.0
+    share = float(np.sum(reduced.phi_top[2, suspension] * reduced.participation[suspension, 2]))
+    zeta = float(reduced.damping_ratio[0])
+    assert peak == pytest.approx(share / (2.0 * zeta), rel=5e-3), f"Z/Z peak {peak}"
 
 
 def test_x_and_y_responses_identical(reduced):

@@ -5,8 +5,6 @@ Returns plain data (the ``mgsp design --json`` contract); printing is the CLI's 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.linalg import eigh
 
@@ -51,7 +49,7 @@ def design_summary(design: Design) -> dict:
     move = np.eye(6)
     move[:3, :] = point_map(rm.ref_m - cm)
     shapes = np.linalg.solve(move, rm.phi_top[:, :6])  # CM motion from motion at the payload CM
-    w2, v = eigh(k_i, m_i)
+    _, v = eigh(k_i, m_i)
     return {
         "payload": _body(payload_body(design)),
         "suspended": _body(body),
@@ -67,6 +65,4 @@ def design_summary(design: Design) -> dict:
         "target_frequency_hz": design.design.target_frequency_hz,
         "kept_modes": rm.n_modes,
         "cutoff_hz": design.structure.cutoff_hz,
-        "leg_mass_kg": float(design.leg.bellows.mass_kg),
-        "first_leg_mode_hz": float(f_fe[6]) if f_fe.size > 6 else math.nan,
     }

@@ -1,0 +1,50 @@
+"""One cache root for every cache, and one source digest."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from mgsp_core import cache
+
+
+def test_root_honours_mgsp_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("MGSP_CACHE", str(tmp_path))
+    assert cache.root() == tmp_path
+    assert cache.numba_dir(Path(cache.__file__).parent).parent == tmp_path / "numba"
+    monkeypatch.delenv("MGSP_CACHE")
+    assert cache.root() == Path(os.path.expanduser("~")) / ".cache" / "mgsp"
+
+
+def test_packings_and_fmus_live_under_the_root(monkeypatch, tmp_path):
+    from harness.master import source_digest
+    from mgsp_core.particles.bed import _pack_cache_file
+
+    monkeypatch.setenv("MGSP_CACHE", str(tmp_path))
+    assert _pack_cache_file(("key",)).parent == tmp_path / "packings"
+    assert len(source_digest()) == 16
+
+
+def test_numba_cache_follows_mgsp_cache_in_a_fresh_process(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["MGSP_CACHE"] = str(tmp_path)
+    out = subprocess.run([sys.executable, "-c", "import os, mgsp_core; print(os.environ['NUMBA_CACHE_DIR'])"],
+                         capture_output=True, text=True, check=True, env=env)
+    assert Path(out.stdout.strip()).parent == tmp_path / "numba"
+
+
+def test_digest_follows_content_and_names_of_every_source(tmp_path):
+    pkg = tmp_path / "pkg"
+    shutil.copytree(Path(cache.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    d0 = cache.source_digest(pkg)
+    (pkg / "__pycache__").mkdir(exist_ok=True)
+    (pkg / "__pycache__" / "x.py").write_text("ignored")
+    assert cache.source_digest(pkg) == d0
+    kernels = next(pkg.rglob("kernels.py"))
+    kernels.rename(kernels.with_name("renamed.py"))  # a renamed kernel file cannot drop out
+    d1 = cache.source_digest(pkg)
+    assert d1 != d0
+    f = pkg / "config.py"
+    f.write_text(f.read_text() + "\n# changed\n")
+    assert cache.source_digest(pkg) not in (d0, d1)
