@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import SweepSettings, apply_overrides
+from harness.presets import SweepSettings, apply_overrides, fmu_design
 from mgsp_core.validation import InputError
 
 __all__ = ["VARIANTS", "auto_dem_time_step", "check_variants", "convergence_table", "run_convergence",
@@ -56,10 +56,7 @@ def check_variants(names) -> list:
 
 def _particles(parameters: dict):
     """The particle settings the FMU uses with a sweep's fixed FMU parameters."""
-    from mgsp_core.interface import design_from_parameters
-
-    values = {k: v for k, v in parameters.items() if k != "config_file"}
-    return design_from_parameters(values, parameters.get("config_file", "")).particles
+    return fmu_design(parameters).particles
 
 
 def auto_dem_time_step(parameters: dict) -> float:

@@ -193,9 +193,7 @@ class SweepSettings:
         out = dataclasses.replace(self, fills=fills, inputs=inputs, frequencies_hz=steps,
                                   parameters=params, grid=grid)
         for combo in itertools.product(*grid.values()):  # every grid point's design is valid
-            values = {**params, **dict(zip(grid, combo)), "fill_fraction": max(fills)}
-            config = values.pop(CONFIG_FILE, "")
-            design_from_parameters(values, config)
+            fmu_design({**params, **dict(zip(grid, combo)), "fill_fraction": max(fills)})
         return out
 
     # ------------------------------------------------------------ derived
@@ -291,6 +289,13 @@ _FIELD_CHECKS = {
 }
 
 
+def fmu_design(parameters: dict):
+    """The design the FMU builds from these parameter values (``config_file`` included);
+    :class:`~mgsp_core.validation.InputError` names a bad one."""
+    values = dict(parameters)
+    return design_from_parameters(values, values.pop(CONFIG_FILE, ""))
+
+
 def _as_tuple(v):
     if isinstance(v, str):
         return tuple(s.strip() for s in v.split(",") if s.strip())
@@ -335,7 +340,7 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: and the particle modulus softened to 6e7 Pa. 14 cells, not 7: with 7 the rotations at 25 %
 #: fill were not converged (doubling them moved thetaX by +10 % and thetaZ by +21 %; a
 #: rotation moves a cell in proportion to its radius, and 7 cells sample that too coarsely).
-#: The convergence study of this preset is in docs/harness.md. A swept sine's H1 is not
+#: The convergence study of this preset is in docs/studies/convergence-paper-preset.md. A swept sine's H1 is not
 #: converged at affordable sweep rates for the particle damper (its peaks fall as the sweep
 #: slows).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,

@@ -62,6 +62,12 @@ class Payload:
         object.__setattr__(self, "inertia_kgm2", _as_tuple3x3(self.inertia_kgm2))
 
 
+def _check_all_positive(obj, section: str) -> None:
+    """Every field of the dataclass `obj` must be a finite number > 0; `section` prefixes the names."""
+    for f in fields(obj):
+        check_positive(f"{section}.{f.name}", getattr(obj, f.name))
+
+
 def _as_tuple3x3(a) -> tuple:
     return tuple(tuple(float(x) for x in row) for row in a)
 
@@ -104,14 +110,13 @@ class TopPlatform:
     insert_mass_kg: float = 0.010
 
     def __post_init__(self):
-        for f in fields(self):
-            check_positive(f"top_platform.{f.name}", getattr(self, f.name))
+        _check_all_positive(self, "top_platform")
         if self.cell_size_m >= self.diameter_m / 4:
             fail("top_platform.cell_size_m", self.cell_size_m,
-                  f"must be < diameter_m / 4 = {self.diameter_m / 4:g} m")
+                 f"must be < diameter_m / 4 = {self.diameter_m / 4:g} m")
         if self.foil_thickness_m >= self.cell_size_m / 10:
             fail("top_platform.foil_thickness_m", self.foil_thickness_m,
-                  f"must be < cell_size_m / 10 = {self.cell_size_m / 10:g} m")
+                 f"must be < cell_size_m / 10 = {self.cell_size_m / 10:g} m")
 
     @property
     def radius_m(self) -> float:
@@ -149,8 +154,7 @@ class Hinge:
     density_kg_m3: float = 4430.0
 
     def __post_init__(self):
-        for f in fields(self):
-            check_positive(f"leg.hinge.{f.name}", getattr(self, f.name))
+        _check_all_positive(self, "leg.hinge")
 
 
 @dataclass(frozen=True)
@@ -170,8 +174,7 @@ class Bellows:
     mass_kg: float = 0.030
 
     def __post_init__(self):
-        for f in fields(self):
-            check_positive(f"leg.bellows.{f.name}", getattr(self, f.name))
+        _check_all_positive(self, "leg.bellows")
 
 
 @dataclass(frozen=True)
@@ -185,11 +188,10 @@ class Connector:
     density_kg_m3: float = 2700.0
 
     def __post_init__(self):
-        for f in fields(self):
-            check_positive(f"leg.connector.{f.name}", getattr(self, f.name))
+        _check_all_positive(self, "leg.connector")
         if self.inner_diameter_m >= self.outer_diameter_m:
             fail("leg.connector.inner_diameter_m", self.inner_diameter_m,
-                  f"must be < outer_diameter_m = {self.outer_diameter_m:g} m")
+                 f"must be < outer_diameter_m = {self.outer_diameter_m:g} m")
 
 
 @dataclass(frozen=True)
@@ -274,11 +276,10 @@ class DesignTargets:
     rim_margin_m: float = 0.015
 
     def __post_init__(self):
-        for f in fields(self):
-            check_positive(f"design.{f.name}", getattr(self, f.name))
+        _check_all_positive(self, "design")
         if self.min_height_m >= self.max_height_m:
             fail("design.min_height_m", self.min_height_m,
-                  f"must be < max_height_m = {self.max_height_m:g} m")
+                 f"must be < max_height_m = {self.max_height_m:g} m")
 
 
 #: fewest representative cells that can match the honeycomb's particle mass and inertia
@@ -353,17 +354,17 @@ class Design:
         for i, g in enumerate(self.geometry.groups):
             if g.top_radius_m > rim:
                 fail(f"geometry.groups[{i}].top_radius_m", g.top_radius_m,
-                      f"must be <= top_platform radius less half an insert = {rim:g} m")
+                     f"must be <= top_platform radius less half an insert = {rim:g} m")
             if g.base_radius_m > self.base_platform.diameter_m / 2:
                 fail(f"geometry.groups[{i}].base_radius_m", g.base_radius_m,
-                      f"must be <= base_platform radius = {self.base_platform.diameter_m / 2:g} m")
+                     f"must be <= base_platform radius = {self.base_platform.diameter_m / 2:g} m")
         h = self.leg
         fixed = 2 * h.hinge.length_m + h.bellows.length_m
         for i, g in enumerate(self.geometry.groups):
             length = _leg_length(self.geometry.height_m, g)
             if length <= fixed + 2e-3:
                 fail("geometry.height_m", self.geometry.height_m,
-                      f"group {i} legs are {length:g} m long, shorter than hinges + bellows "
+                     f"group {i} legs are {length:g} m long, shorter than hinges + bellows "
                       f"+ 2 mm of connectors = {fixed + 2e-3:g} m")
 
 

@@ -101,7 +101,7 @@ def test_model_description_is_valid(fmu, md):
         assert {f"base_{a}", f"base_v{a}", f"base_a{a}", f"payload_{a}", f"payload_v{a}",
                 f"payload_a{a}"} <= names
     with zipfile.ZipFile(fmu) as z:
-        assert "resources/mgsp_core/coupled.py" in z.namelist()
+        assert "resources/mgsp_core/coupled/simulator.py" in z.namelist()
         assert "resources/mgsp_isolator_fmu.py" in z.namelist()
 
 

@@ -62,7 +62,7 @@ def add_settings_arguments(p) -> None:
                    help="any setting or FMU parameter, e.g. representative_cells=38 (repeatable)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the cases on this dask.distributed scheduler (e.g. tcp://host:8786)")
-    p.add_argument("--cache", metavar="DIR", help="FMU cache directory (default ~/.cache/mgsp)")
+    p.add_argument("--cache", metavar="DIR", help="FMU cache directory (default: the cache root, $MGSP_CACHE or ~/.cache/mgsp)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
