@@ -16,10 +16,11 @@ The deterministic cores (:func:`chirp_phase`, :func:`chirp_frequency`,
 functions tested against their closed forms.
 """
 
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
+
+from mgsp_core.validation import check_choice, check_non_negative, check_positive, fail
 
 AMPLITUDE_KINDS = ("displacement", "acceleration")
 
@@ -48,26 +49,6 @@ class Excitation:
     velocity: np.ndarray
     acceleration: np.ndarray
     frequency: np.ndarray
-
-
-@dataclass(frozen=True)
-class SteppedSine:
-    """Stepped-sine excitation and the windows in which to measure each step.
-
-    Attributes
-    ----------
-    excitation : Excitation
-        The whole record, all steps in sequence.
-    step_frequency : ndarray, shape (n_steps,)
-        Frequency of each step [Hz].
-    measure_slices : ndarray of int, shape (n_steps, 2)
-        ``[start, stop)`` sample indices of each step's measure window, which lies in
-        the constant-amplitude part of the step, after the settle cycles.
-    """
-
-    excitation: Excitation
-    step_frequency: np.ndarray
-    measure_slices: np.ndarray
 
 
 # ---------------------------------------------------------------- deterministic cores
@@ -190,11 +171,10 @@ def taper(t, duration, t_ramp):
     d2w : ndarray, shape (n,)
         d2w/dt2 [1/s^2].
     """
-    _check_positive("duration", duration)
-    _check_non_negative("t_ramp", t_ramp)
+    check_positive("duration", duration)
+    check_non_negative("t_ramp", t_ramp)
     if t_ramp > duration / 2.0:
-        raise ValueError(f"t_ramp must be <= duration / 2 = {duration / 2.0!r} s, "
-                         f"got {t_ramp!r} s")
+        fail("t_ramp", t_ramp, f"must be <= duration / 2 = {duration / 2.0:g} s")
     t = np.asarray(t, dtype=float)
     inside = (t >= 0.0) & (t <= duration)
     w = inside.astype(float)
@@ -332,8 +312,8 @@ class ContinuousSine:
     amplitude is constant (or ``amplitude / (2 pi f(t))**2`` for an acceleration amplitude).
     The signal starts at rest at ``t = 0`` with the C2 taper of :func:`taper` over `ramp_s`.
     Block boundaries are exact times; a block holds the grid samples in ``[start, end)``.
-    This is the signal of a stepped sine whose dwell is decided while it runs
-    (:mod:`harness.stepped`); :func:`stepped_sine` is its fixed-dwell form.
+    This is the signal of a stepped sine (:mod:`harness.stepped`), whose dwell may be
+    decided while it runs.
 
     Parameters
     ----------
@@ -350,12 +330,12 @@ class ContinuousSine:
     """
 
     def __init__(self, frequency, dt, amplitude, amplitude_kind="displacement", ramp_s=0.0):
-        _check_positive("frequency", frequency)
-        _check_positive("dt", dt)
-        _check_below_nyquist("frequency", frequency, dt)
-        _check_positive("amplitude", amplitude)
-        _check_kind(amplitude_kind)
-        _check_non_negative("ramp_s", ramp_s)
+        check_positive("frequency", frequency)
+        check_positive("dt", dt)
+        check_below_nyquist("frequency", frequency, dt)
+        check_positive("amplitude", amplitude)
+        check_choice("amplitude_kind", amplitude_kind, AMPLITUDE_KINDS)
+        check_non_negative("ramp_s", ramp_s)
         self.dt, self.amplitude, self.amplitude_kind, self.ramp_s = dt, amplitude, amplitude_kind, ramp_s
         self.frequency = float(frequency)
         self.time = 0.0  # exact start time of the next block [s]
@@ -369,9 +349,9 @@ class ContinuousSine:
     def glide(self, frequency, duration):
         """The next `duration` [s], the frequency moving to `frequency` [Hz] along
         :func:`smoothstep` (:class:`Excitation` with absolute times)."""
-        _check_positive("frequency", frequency)
-        _check_below_nyquist("frequency", frequency, self.dt)
-        _check_positive("duration", duration)
+        check_positive("frequency", frequency)
+        check_below_nyquist("frequency", frequency, self.dt)
+        check_positive("duration", duration)
         end = self.time + duration
         n_end = max(int(np.ceil(end / self.dt - 1e-9)), self.n_samples)
         t = self.dt * np.arange(self.n_samples, n_end)
@@ -398,71 +378,25 @@ def concatenate(blocks):
                         for name in ("time", "displacement", "velocity", "acceleration", "frequency")))
 
 
-def stepped_sine(frequencies, dt, amplitude, *, amplitude_kind="displacement",
-                 settle_cycles=20, measure_cycles=20, ramp_cycles=5, transition_s=0.05):
-    """Phase-continuous stepped sine with a fixed dwell per step (:class:`ContinuousSine`).
+# ------------------------------------------------------------------------- checks
 
-    The frequency dwells at ``f_k`` for ``settle_cycles + measure_cycles`` cycles and then
-    moves to ``f_{k+1}`` over `transition_s` along :func:`smoothstep`, at constant amplitude
-    and without a phase jump, so each step starts from the steady state of the one before
-    (near its own when the steps are close) instead of from rest. The record starts at rest
-    (C2 taper over the first `ramp_cycles` of the first step) and ends with the last measure
-    window. The measure window of step ``k`` is the samples in the last `measure_cycles` of
-    its dwell; it generally holds a non-integer number of cycles, so estimate the
-    fundamental by a least-squares fit at the known frequency (:func:`harness.frf.fundamental`).
+
+def check_below_nyquist(name, frequency, dt):
+    """Raise :class:`~mgsp_core.validation.InputError` unless ``frequency < 1 / (2 dt)``.
 
     Parameters
     ----------
-    frequencies : array_like, shape (n_steps,)
-        Step frequencies [Hz], each > 0 and below ``1 / (2 dt)``.
+    name : str
+        The field checked.
+    frequency : float
+        Its value [Hz].
     dt : float
         Sample interval [s], > 0.
-    amplitude : float
-        Displacement amplitude [m or rad] or acceleration amplitude [m/s^2 or rad/s^2]
-        of the steady part of every step, finite and > 0.
-    amplitude_kind : {'displacement', 'acceleration'}
-        Meaning of `amplitude`; for 'acceleration' the displacement amplitude is
-        ``amplitude / (2 pi f(t))**2``, i.e. ``amplitude / (2 pi f_k)**2`` in step ``k``.
-    settle_cycles : int or array_like of int, shape (n_steps,)
-        Cycles of each dwell before its measure window, >= 0 (the first step's >=
-        `ramp_cycles`: its ramp is part of them); one value for every step or one per step.
-    measure_cycles : int or array_like of int, shape (n_steps,)
-        Cycles in the measure window, >= 1; one value or one per step.
-    ramp_cycles : int
-        Cycles of the start taper, >= 0.
-    transition_s : float
-        Duration of each frequency change between steps [s], > 0.
-
-    Returns
-    -------
-    SteppedSine
     """
-    frequencies = np.atleast_1d(np.asarray(frequencies, dtype=float))
-    _check_positive("dt", dt)
-    _check_positive("amplitude", amplitude)
-    _check_kind(amplitude_kind)
-    _check_positive("transition_s", transition_s)
-    if frequencies.ndim != 1 or not np.all(np.isfinite(frequencies) & (frequencies > 0)):
-        raise ValueError(f"frequencies must be a 1-D array of finite values > 0 Hz, "
-                         f"got {frequencies!r}")
-    _check_below_nyquist("frequencies", frequencies.max(), dt)
-    n_steps = frequencies.size
-    settle_cycles = _per_step("settle_cycles", settle_cycles, n_steps)
-    measure_cycles = _per_step("measure_cycles", measure_cycles, n_steps)
-    for k in range(n_steps):
-        _check_step_cycles(settle_cycles[k], measure_cycles[k], ramp_cycles if k == 0 else 0)
-
-    sine = ContinuousSine(frequencies[0], dt, amplitude, amplitude_kind, ramp_cycles / frequencies[0])
-    blocks, slices = [], np.empty((n_steps, 2), dtype=int)
-    for k, f in enumerate(frequencies):
-        if k:
-            blocks.append(sine.glide(f, transition_s))
-        if settle_cycles[k]:
-            blocks.append(sine.dwell(settle_cycles[k] / f))
-        start = sine.n_samples
-        blocks.append(sine.dwell(measure_cycles[k] / f))
-        slices[k] = start, sine.n_samples
-    return SteppedSine(concatenate(blocks), frequencies, slices)
+    nyquist = 0.5 / dt
+    if not frequency < nyquist:
+        fail(name, frequency, f"must be below the Nyquist frequency 1/(2 dt) = {nyquist:g} Hz of "
+                              f"dt = {dt:g} s")
 
 
 # ------------------------------------------------------------------------ internals
@@ -532,73 +466,18 @@ def _sweep_excitation(t, active, phase, f, df, d2f, amplitude, amplitude_kind, w
     return Excitation(t, x, v, a, freq)
 
 
-def _is_real_number(value):
-    """True for a real scalar (Python or numpy), False for bools and everything else."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _check_positive(name, value):
-    """Raise ValueError unless `value` is a finite real number > 0."""
-    if not (_is_real_number(value) and np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-
-
-def _check_non_negative(name, value):
-    """Raise ValueError unless `value` is a finite real number >= 0."""
-    if not (_is_real_number(value) and np.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-
-
-def _check_kind(amplitude_kind):
-    """Raise ValueError unless `amplitude_kind` is one of AMPLITUDE_KINDS."""
-    if amplitude_kind not in AMPLITUDE_KINDS:
-        raise ValueError(f"amplitude_kind must be one of {AMPLITUDE_KINDS}, "
-                         f"got {amplitude_kind!r}")
-
-
-def _check_below_nyquist(name, f_max, dt):
-    """Raise ValueError unless ``f_max < 1 / (2 dt)``."""
-    nyquist = 0.5 / dt
-    if not f_max < nyquist:
-        raise ValueError(f"{name} must be below the Nyquist frequency 1/(2 dt) = "
-                         f"{nyquist!r} Hz of dt = {dt!r} s, got {f_max!r} Hz")
-
-
 def _check_sweep(f_s, f_end, t_end, dt, amplitude, amplitude_kind, t_ramp, t_tail):
     """Validate the arguments shared by the sweeps (see :func:`linear_sweep`)."""
-    _check_positive("f_s", f_s)
-    _check_positive("f_end", f_end)
+    check_positive("f_s", f_s)
+    check_positive("f_end", f_end)
     if not f_end > f_s:
-        raise ValueError(f"f_end must be > f_s = {f_s!r} Hz, got {f_end!r} Hz")
-    _check_positive("t_end", t_end)
-    _check_positive("dt", dt)
-    _check_below_nyquist("f_end", f_end, dt)
-    _check_positive("amplitude", amplitude)
-    _check_kind(amplitude_kind)
-    _check_non_negative("t_ramp", t_ramp)
+        fail("f_end", f_end, f"must be > f_s = {f_s:g} Hz")
+    check_positive("t_end", t_end)
+    check_positive("dt", dt)
+    check_below_nyquist("f_end", f_end, dt)
+    check_positive("amplitude", amplitude)
+    check_choice("amplitude_kind", amplitude_kind, AMPLITUDE_KINDS)
+    check_non_negative("t_ramp", t_ramp)
     if t_ramp > t_end / 2.0:
-        raise ValueError(f"t_ramp must be <= t_end / 2 = {t_end / 2.0!r} s, "
-                         f"got {t_ramp!r} s")
-    _check_non_negative("t_tail", t_tail)
-
-
-def _per_step(name, value, n_steps):
-    """One cycle count per step from an int or a sequence of ints (values checked later)."""
-    arr = np.atleast_1d(np.asarray(value, dtype=object))
-    if arr.ndim != 1 or arr.size not in (1, n_steps):
-        raise ValueError(f"{name} must be an integer or one integer per step ({n_steps}), got {value!r}")
-    if arr.size == 1:
-        arr = np.repeat(arr, n_steps)
-    return np.array([int(v) if isinstance(v, (int, np.integer)) else v for v in arr], dtype=object)
-
-
-def _check_step_cycles(settle_cycles, measure_cycles, ramp_cycles):
-    """Validate the cycle counts of :func:`stepped_sine`."""
-    for name, value, low in (("settle_cycles", settle_cycles, 0),
-                             ("measure_cycles", measure_cycles, 1),
-                             ("ramp_cycles", ramp_cycles, 0)):
-        if not (isinstance(value, (int, np.integer)) and value >= low):
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    if ramp_cycles > settle_cycles:
-        raise ValueError(f"ramp_cycles must be <= the first step's settle_cycles = {settle_cycles!r}, "
-                         f"got {ramp_cycles!r}")
+        fail("t_ramp", t_ramp, f"must be <= t_end / 2 = {t_end / 2.0:g} s")
+    check_non_negative("t_tail", t_tail)

@@ -92,7 +92,8 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_labe
     unit = "rad/rad" if data.input.startswith("r") else "m/m"
     ax.set_ylabel(f"|{LABEL[data.output]}/{LABEL[data.input]}| [{unit}]")
     ax.set_title((f"(cf. paper Fig. {data.figure}) " if data.figure else "") + data.title, fontsize=9)
-    ax.set_xlim(data.frequency[0], data.frequency[-1])
+    if data.frequency.size > 1:  # one step: matplotlib centres the point itself
+        ax.set_xlim(data.frequency[0], data.frequency[-1])
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     if note:

@@ -30,6 +30,10 @@ from mgsp_core.interface import AXES
 __all__ = ["FmuMaster", "RunRecord", "base_motion_input", "ensure_fmu",
            "source_digest"]
 
+#: FMI variable type -> (Python type of its values, the FMU2Slave setter), for the types the
+#: FMU's parameters have
+_TYPES = {"Real": (float, "setReal"), "Integer": (int, "setInteger"), "String": (str, "setString")}
+
 
 def source_digest() -> str:
     """Digest of the sources packed into the FMU (mgsp_core, fmu_src): see :mod:`mgsp_core.cache`."""
@@ -186,7 +190,8 @@ class FmuMaster:
         """Initialise a run and return a function that advances it sample by sample.
 
         For a master that decides the input as it goes (:func:`harness.stepped.measure_stepped`).
-        The FMU is initialised as :meth:`run` does (start values, inputs 0 at t = 0).
+        The FMU is initialised as :meth:`run` (``fmpy.simulate_fmu``) does: the parameters set
+        before initialisation (:meth:`_set_start_values`), the inputs 0 at t = 0.
 
         Parameters
         ----------
@@ -208,14 +213,11 @@ class FmuMaster:
         initial_output : ndarray, shape (n_out,)
             The outputs at t = 0.
         """
-        from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
-
         start = self._start_values(list(inputs) + list(outputs), parameters, output_interval)
         fmu = self._fresh_instance()
         fmu.setupExperiment(startTime=0.0)
-        start = apply_start_values(fmu, self.model_description, start, settable=settable_in_instantiated)
+        self._set_start_values(fmu, start)
         fmu.enterInitializationMode()
-        apply_start_values(fmu, self.model_description, start, settable=settable_in_initialization_mode)
         in_vr = [self.variables[n].valueReference for n in inputs]
         out_vr = [self.variables[n].valueReference for n in outputs]
         fmu.setReal(in_vr, [0.0] * len(in_vr))
@@ -239,17 +241,28 @@ class FmuMaster:
 
     def _start_values(self, names, parameters, output_interval) -> dict:
         """Parameter start values typed as the FMU declares them, after checking that every
-        name is a variable and the communication step is valid."""
+        name is a variable, every parameter a parameter (all of this FMU's are Real, Integer or
+        String, :data:`_TYPES`) and the communication step valid."""
         unknown = [n for n in list(names) + list(parameters or {}) if n not in self.variables]
         if unknown:
             raise ValueError(f"not variables of the FMU: {unknown}")
+        not_parameters = [n for n in parameters or {} if self.variables[n].causality != "parameter"]
+        if not_parameters:
+            raise ValueError(f"not parameters of the FMU: {not_parameters}")
         if not (output_interval > 0 and np.isfinite(output_interval)):
             raise ValueError(f"output_interval must be a finite number > 0 s, got {output_interval!r}")
-        start = {}
-        for k, v in (parameters or {}).items():
-            kind = self.variables[k].type
-            start[k] = int(v) if kind == "Integer" else (str(v) if kind == "String" else float(v))
-        return start
+        return {k: _TYPES[self.variables[k].type][0](v) for k, v in (parameters or {}).items()}
+
+    def _set_start_values(self, fmu, start: dict) -> None:
+        """Set parameter start values on an instantiated FMU with its typed setters
+        (``setReal``, ``setInteger``, ``setString``) and the value references of the model
+        description, one variable at a time in model-description order, as
+        ``fmpy.simulate_fmu`` does. In FMI 2.0 a parameter has an exact start value, so it is
+        set before ``enterInitializationMode``."""
+        for variable in self.model_description.modelVariables:
+            if variable.name in start:
+                setter = getattr(fmu, _TYPES[variable.type][1])
+                setter([variable.valueReference], [start[variable.name]])
 
     def close(self) -> None:
         """Free the instance and remove an extraction made by this object."""

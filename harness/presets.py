@@ -218,8 +218,8 @@ class SweepSettings:
         from harness.stepped import DwellRule
 
         settle, measure = self.step_cycles()
-        return DwellRule(settle, measure, float(self.settle_tolerance), float(self.max_dwell_s),
-                         float(self.transition_s), STEP_RAMP_CYCLES)
+        return DwellRule(settle, measure, float(self.transition_s), STEP_RAMP_CYCLES,
+                         tolerance=float(self.settle_tolerance), max_dwell_s=float(self.max_dwell_s))
 
     def excitation_label(self) -> str:
         """One line describing the excitation."""

@@ -9,7 +9,8 @@
 * :func:`summary_table` -- Markdown: peak amplification per fill for the paper's pairs,
   the change from 25 % to 93 % fill, beside the values the paper reports.
 * :func:`write_netcdf` / :func:`read_netcdf` (scipy engine; ``H`` stored as real and
-  imaginary parts), :func:`write_csv`, :func:`write_uff58` (pyuff, one file per fill).
+  imaginary parts), :func:`write_csv`, :func:`write_uff58` (pyuff, one file per fill; none
+  for a one-point frequency axis, which pyuff cannot write).
 * :func:`write_linear_frf_csv` -- the linear reference's transmissibility from one base axis
   (``mgsp linear-frf``).
 """
@@ -25,8 +26,8 @@ import numpy as np
 from harness.presets import SweepSettings
 from mgsp_core.interface import AXES
 
-__all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "assemble", "peak_amplification", "read_netcdf",
-           "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
+__all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "peak_amplification",
+           "read_netcdf", "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
            "write_uff58"]
 
 #: the paper's figures 3-14 as (input, output), in its order
@@ -43,6 +44,9 @@ PAPER_PEAKS = {
     ("rz", "rx"): (201.0, 109.0), ("rz", "ry"): (251.0, 140.0), ("rz", "rz"): (298.5, 268.5),
 }
 LABEL = {"x": "X", "y": "Y", "z": "Z", "rx": "θX", "ry": "θY", "rz": "θZ"}
+#: why a sweep of one frequency has no UFF58 files (:func:`write_uff58`)
+UFF58_ONE_POINT_NOTE = ("UFF58: not written, the frequency axis has one point (pyuff cannot write a "
+                        "one-point abscissa); the NetCDF and CSV files hold the result.")
 
 
 def assemble(results: dict, settings: SweepSettings):
@@ -270,14 +274,23 @@ def write_uff58(ds, out_dir) -> list[Path]:
 
     Reference node 1 = base centre, response node 2 = payload CM; directions 1-6 =
     +X, +Y, +Z, +RX, +RY, +RZ; function type 4 (FRF; pyuff does not write type 5,
-    transmissibility, so ID line 1 says what it is), complex double.
+    transmissibility, so ID line 1 says what it is), complex double. pyuff cannot write a
+    one-point abscissa (it takes the increment from the first two points): with one
+    frequency no file is written (:data:`UFF58_ONE_POINT_NOTE`).
+
+    Returns
+    -------
+    list of Path
+        The files written (empty with one frequency).
     """
     import pyuff
 
+    f = ds["frequency"].values
+    if f.size < 2:
+        return []
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     grid = [d for d in ds["H"].dims if d not in ("fill", "input", "output", "frequency")]
-    f = ds["frequency"].values
     paths = []
     points = [dict(zip(grid, combo)) for combo in np.ndindex(*[ds.sizes[g] for g in grid])] or [{}]
     for point in points:
@@ -299,7 +312,7 @@ def write_uff58(ds, out_dir) -> list[Path]:
                         id5="payload CM / base centre", abscissa_spacing=1, abscissa_spec_data_type=18,
                         ordinate_spec_data_type=8, orddenom_spec_data_type=8, ord_data_type=6,
                         num_pts=f.size, abscissa_min=float(f[0]),
-                        abscissa_inc=float(f[1] - f[0]) if f.size > 1 else 0.0,
+                        abscissa_inc=float(f[1] - f[0]),
                         abscissa_axis_units_lab="Hz", ordinate_axis_units_lab="-"))
             uff = pyuff.UFF(str(path))
             uff.write_sets(sets, mode="overwrite")
@@ -324,6 +337,8 @@ def write_all(ds, out_dir) -> dict:
             + (f"; grid {json.dumps(settings['grid'])}" if settings['grid'] else "") + ".",
             f"- Case wall time: total {float(wall.sum()):.0f} s, longest {float(wall.max()):.0f} s "
             f"(per-case times in transmissibility.nc, variable wall_time_s)."]
+    if not paths["uff58"]:
+        text.append(f"- {UFF58_ONE_POINT_NOTE}")
     table.write_text("\n".join(text) + "\n")
     paths["table"] = table
     return paths

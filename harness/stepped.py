@@ -1,22 +1,32 @@
-"""Stepped-sine measurement that dwells at each frequency until the response is steady.
+"""Stepped sine: one schedule of steps, with a fixed dwell or a dwell until the response is steady.
 
-The base follows one phase-continuous sine (:class:`harness.excitation.ContinuousSine`):
-at each step frequency it settles for at least the given cycles, then measures windows
-of the given cycles back to back, each giving the transmissibility of the judged outputs
-``H_w`` (least-squares fundamental of each output over that of the input,
-:func:`harness.frf.fundamental`). The first half of a step's windows counts as further
-settling; the step's estimate is the fit over the second half. The step is *settled*
-when, with at least four windows, both
+The base follows one phase-continuous sine (:class:`harness.excitation.ContinuousSine`). It
+starts at rest (a C2 taper over the first step's first `ramp_cycles`); at each step frequency
+it settles for `settle_cycles`, then measures windows of `measure_cycles` back to back; then
+the frequency glides to the next step over `transition_s` (no phase jump, constant
+amplitude), so each step starts from the steady state of its neighbour instead of from rest.
+A :class:`DwellRule` says how many windows a step measures:
 
-* the standard error of the second half's mean, ``std(H_w) / sqrt(n_half) / ||mean||``,
-  is at most the tolerance (the particle damper's response fluctuates from window to
-  window; this bounds the noise of the estimate), and
-* the means of the second half's own two halves differ by at most the tolerance (no
-  transient left in the estimate: a decaying one makes them differ),
+* a tolerance of 0 is the fixed dwell: one window per step. The signal does not depend on
+  the response, so :func:`stepped_sine` makes it beforehand (for instance as an input table
+  for ``fmpy.simulate_fmu``);
+* a tolerance > 0 dwells until steady, which :func:`measure_stepped` decides while it drives
+  the system. Each window gives the transmissibility of the judged outputs ``H_w``
+  (least-squares fundamental of each output over that of the input,
+  :func:`harness.frf.fundamental`). The first half of a step's windows counts as further
+  settling; the step's estimate is the fit over the second half. The step is *settled*
+  when, with at least four windows, both
 
-and the dwell ends there or at the longest dwell allowed, whichever comes first. The
-frequency then glides to the next step (no phase jump, constant amplitude), so each step
-starts from the steady state of its neighbour instead of from rest.
+  * the standard error of the second half's mean, ``std(H_w) / sqrt(n_half) / ||mean||``,
+    is at most the tolerance (the particle damper's response fluctuates from window to
+    window; this bounds the noise of the estimate), and
+  * the means of the second half's own two halves differ by at most the tolerance (no
+    transient left in the estimate: a decaying one makes them differ),
+
+  and the dwell ends there or at the longest dwell allowed, whichever comes first.
+
+Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
+of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
 
 The system is any callable ``advance(u) -> y``: `u` (3, m) are the base displacement,
 velocity and acceleration at the next m samples ``t_k`` and `y` (n_out, m) the outputs
@@ -31,40 +41,63 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.excitation import ContinuousSine, Excitation, concatenate
+from harness.excitation import ContinuousSine, Excitation, check_below_nyquist, concatenate
 from harness.frf import fundamental
+from mgsp_core.validation import check_integer, check_positive, check_range, fail
 
-__all__ = ["DwellRule", "SteppedRecord", "measure_stepped", "window_statistics"]
+__all__ = ["DwellRule", "SteppedRecord", "SteppedSine", "measure_stepped", "stepped_sine",
+           "window_statistics"]
 
 
 @dataclass(frozen=True)
 class DwellRule:
-    """How long a step dwells.
+    """How long each step of a stepped sine dwells.
 
     Attributes
     ----------
     settle_cycles : ndarray of int, shape (n_steps,)
-        Cycles before the first measure window, >= 0 (the first step's >= `ramp_cycles`).
+        Cycles before the first measure window, >= 0 (the first step's >= `ramp_cycles`:
+        its ramp is part of them).
     measure_cycles : ndarray of int, shape (n_steps,)
         Cycles per measure window, >= 1.
-    tolerance : float
-        Relative standard error of a settled step's estimate [-] (see the module text);
-        0 = one window per step (fixed dwell).
-    max_dwell_s : float
-        Longest dwell of a step, settle included [s]; with a tolerance > 0 at least four
-        windows are measured.
     transition_s : float
         Duration of the frequency glide between steps [s], > 0.
     ramp_cycles : int
-        Cycles of the C2 start taper (first step).
+        Cycles of the C2 start taper (first step), >= 0.
+    tolerance : float
+        Relative standard error and drift of a settled step's estimate [-] (see the module
+        text), in [0, 1); 0 (default) = one window per step (fixed dwell).
+    max_dwell_s : float
+        Longest dwell of a step, settle included [s], finite and > 0 with a tolerance > 0
+        (at least four windows are measured); unused with a tolerance of 0 (default inf).
     """
 
     settle_cycles: np.ndarray
     measure_cycles: np.ndarray
-    tolerance: float
-    max_dwell_s: float
     transition_s: float
     ramp_cycles: int
+    tolerance: float = 0.0
+    max_dwell_s: float = np.inf
+
+
+@dataclass(frozen=True)
+class SteppedSine:
+    """A fixed-dwell stepped sine and the windows in which to measure each step.
+
+    Attributes
+    ----------
+    excitation : Excitation
+        The whole record, all steps in sequence (shape (n,) each).
+    step_frequency : ndarray, shape (n_steps,)
+        Frequency of each step [Hz].
+    measure_slices : ndarray of int, shape (n_steps, 2)
+        ``[start, stop)`` sample indices of each step's measure window, which lies in
+        the constant-amplitude part of the step, after the settle cycles.
+    """
+
+    excitation: Excitation
+    step_frequency: np.ndarray
+    measure_slices: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -142,9 +175,44 @@ def window_statistics(h):
     return first, uncertainty, drift
 
 
+def stepped_sine(frequencies, dt, amplitude, rule: DwellRule, amplitude_kind="displacement") -> SteppedSine:
+    """The fixed-dwell stepped sine (`rule` with a tolerance of 0), made before any system runs.
+
+    Each step settles for ``rule.settle_cycles[k]`` cycles and is measured in one window of
+    ``rule.measure_cycles[k]`` cycles; the record ends with the last window. A window
+    generally holds a non-integer number of samples per cycle, so estimate the fundamental
+    by a least-squares fit at the known frequency (:func:`harness.frf.stepped_sine_frf`).
+
+    Parameters
+    ----------
+    frequencies : array_like, shape (n_steps,)
+        Step frequencies [Hz], each > 0 and below ``1 / (2 dt)``.
+    dt : float
+        Sample interval [s], > 0.
+    amplitude : float
+        Displacement amplitude [m or rad] or acceleration amplitude [m/s^2 or rad/s^2]
+        of the steady part of every step, finite and > 0.
+    rule : DwellRule
+        With ``tolerance == 0``: a dwell until steady depends on the response (use
+        :func:`measure_stepped`).
+    amplitude_kind : {'displacement', 'acceleration'}
+        Meaning of `amplitude`; for 'acceleration' the displacement amplitude is
+        ``amplitude / (2 pi f(t))**2``, i.e. ``amplitude / (2 pi f_k)**2`` in step ``k``.
+
+    Returns
+    -------
+    SteppedSine
+    """
+    if rule.tolerance != 0:
+        fail("DwellRule.tolerance", rule.tolerance, "must be 0 for a signal made beforehand (a dwell "
+                                                    "until steady needs the response: measure_stepped)")
+    frequencies, blocks, steps = _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule)
+    return SteppedSine(concatenate(blocks), frequencies, steps["measure_slices"])
+
+
 def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: DwellRule, judged,
                     amplitude_kind="displacement") -> SteppedRecord:
-    """Run a stepped sine on `advance`, dwelling at each step until it is steady.
+    """Run a stepped sine on `advance`, each step dwelling as `rule` says.
 
     Parameters
     ----------
@@ -155,7 +223,7 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     initial_output : array_like, shape (n_out,)
         Outputs at t = 0.
     frequencies : array_like, shape (n_steps,)
-        Step frequencies [Hz], each below ``1 / (2 dt)``.
+        Step frequencies [Hz], each > 0 and below ``1 / (2 dt)``.
     dt : float
         Sample interval = communication step [s].
     amplitude : float
@@ -169,72 +237,137 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     -------
     SteppedRecord
     """
-    frequencies = np.atleast_1d(np.asarray(frequencies, dtype=float))
     judged = list(judged)
-    _check_rule(rule, frequencies.size)
     if not judged:
-        raise ValueError("judged: give at least one output row")
-    sine = ContinuousSine(frequencies[0], dt, amplitude, amplitude_kind,
-                          rule.ramp_cycles / frequencies[0])
-    blocks, outputs = [], [np.asarray(initial_output, dtype=float)[:, None]]
-    n_steps = frequencies.size
-    slices = np.empty((n_steps, 2), dtype=int)
-    windows = np.zeros(n_steps, dtype=int)
-    uncertainty, drift, dwell = np.full(n_steps, np.nan), np.full(n_steps, np.nan), np.zeros(n_steps)
-    settled = np.zeros(n_steps, dtype=bool)
+        fail("judged", judged, "give at least one output row")
+    outputs = [np.asarray(initial_output, dtype=float)[:, None]]
 
     def run(block):
-        blocks.append(block)
         outputs.append(np.asarray(advance(np.vstack([block.displacement, block.velocity,
                                                      block.acceleration])), dtype=float))
 
-    for k, f in enumerate(frequencies):
-        if k:
-            run(sine.glide(f, rule.transition_s))
-        t_step = sine.time
-        if rule.settle_cycles[k]:
-            run(sine.dwell(rule.settle_cycles[k] / f))
-        window_s = rule.measure_cycles[k] / f
-        starts, h = [], []
-        while True:
-            starts.append(sine.n_samples)
-            run(sine.dwell(window_s))
-            # outputs at the window's samples: the last of the chunk before, then this one's
-            y = np.hstack([outputs[-2][judged, -1:], outputs[-1][judged, :-1]])
-            px, _ = fundamental(blocks[-1].time, blocks[-1].displacement, f)
-            py, _ = fundamental(blocks[-1].time, y, f)
-            h.append(py / px)
-            if rule.tolerance == 0:
-                first, settled[k] = 0, True
-                break
-            first, uncertainty[k], drift[k] = window_statistics(np.array(h))
-            if len(h) >= MIN_WINDOWS and uncertainty[k] <= rule.tolerance and drift[k] <= rule.tolerance:
-                settled[k] = True
-                break
-            if len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12):
-                break
-        windows[k] = len(h)
-        slices[k] = starts[first], sine.n_samples
-        dwell[k] = sine.time - t_step
+    def window_h(window, f):
+        # outputs at the window's samples: the last of the chunk before, then this one's
+        y = np.hstack([outputs[-2][judged, -1:], outputs[-1][judged, :-1]])
+        px, _ = fundamental(window.time, window.displacement, f)
+        py, _ = fundamental(window.time, y, f)
+        return py / px
+
+    frequencies, blocks, steps = _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule,
+                                               run, window_h)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
-    return SteppedRecord(excitation, y, frequencies, slices, windows, uncertainty, drift, settled, dwell)
+    return SteppedRecord(excitation, y, frequencies, **steps)
 
 
-def _check_rule(rule: DwellRule, n_steps: int) -> None:
-    """Raise ValueError naming the field of `rule` that is out of range."""
-    for name in ("settle_cycles", "measure_cycles"):
-        v = np.asarray(getattr(rule, name))
-        if v.shape != (n_steps,) or not np.issubdtype(v.dtype, np.integer):
-            raise ValueError(f"DwellRule.{name} must be {n_steps} integers (one per step), got {v!r}")
-    if (np.asarray(rule.settle_cycles) < 0).any() or (np.asarray(rule.measure_cycles) < 1).any():
-        raise ValueError("DwellRule: settle_cycles must be >= 0 and measure_cycles >= 1")
-    if not (isinstance(rule.ramp_cycles, (int, np.integer)) and 0 <= rule.ramp_cycles <= rule.settle_cycles[0]):
-        raise ValueError(f"DwellRule.ramp_cycles must be an integer in [0, settle_cycles[0] = "
-                         f"{rule.settle_cycles[0]}], got {rule.ramp_cycles!r}")
-    if not 0.0 <= rule.tolerance < 1.0:
-        raise ValueError(f"DwellRule.tolerance must be in [0, 1), got {rule.tolerance!r}")
-    for name in ("max_dwell_s", "transition_s"):
-        v = getattr(rule, name)
-        if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"DwellRule.{name} must be a finite number > 0 s, got {v!r}")
+# ------------------------------------------------------------------------ internals
+
+
+def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, run=None, window_h=None):
+    """The one sequencing of a stepped sine's blocks: per step the glide to it (after the
+    first), the settle dwell and the measure windows (:func:`_measure_windows`).
+
+    Parameters
+    ----------
+    frequencies, dt, amplitude, amplitude_kind, rule
+        As in :func:`measure_stepped` (checked here).
+    run : callable(Excitation), optional
+        Called with every block in order: the system moves through it.
+    window_h : callable(Excitation, float) -> ndarray, optional
+        The judged transmissibilities of the measure window just run at a frequency [Hz];
+        needed with a tolerance > 0.
+
+    Returns
+    -------
+    frequencies : ndarray, shape (n_steps,)
+        The step frequencies [Hz] as floats.
+    blocks : list of Excitation
+        The record's blocks in order.
+    steps : dict
+        ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``
+        as in :class:`SteppedRecord`.
+    """
+    frequencies = _checked(frequencies, dt, rule)
+    n_steps = frequencies.size
+    sine = ContinuousSine(frequencies[0], dt, amplitude, amplitude_kind, rule.ramp_cycles / frequencies[0])
+    blocks = []
+    steps = {"measure_slices": np.empty((n_steps, 2), dtype=int), "windows": np.zeros(n_steps, dtype=int),
+             "uncertainty": np.full(n_steps, np.nan), "drift": np.full(n_steps, np.nan),
+             "settled": np.zeros(n_steps, dtype=bool), "dwell_s": np.zeros(n_steps)}
+
+    def play(block):
+        blocks.append(block)
+        if run is not None:
+            run(block)
+        return block
+
+    for k, f in enumerate(frequencies):
+        if k:
+            play(sine.glide(f, rule.transition_s))
+        t_step = sine.time
+        if rule.settle_cycles[k]:
+            play(sine.dwell(rule.settle_cycles[k] / f))
+        starts, first, *statistics = _measure_windows(sine, f, rule.measure_cycles[k] / f, t_step, rule,
+                                                      play, window_h)
+        steps["uncertainty"][k], steps["drift"][k], steps["settled"][k] = statistics
+        steps["windows"][k] = len(starts)
+        steps["measure_slices"][k] = starts[first], sine.n_samples
+        steps["dwell_s"][k] = sine.time - t_step
+    return frequencies, blocks, steps
+
+
+def _measure_windows(sine, f, window_s, t_step, rule: DwellRule, play, window_h):
+    """Measure windows of `window_s` [s] at `f` [Hz] back to back until `rule` ends the step
+    that began at `t_step` [s]: after one window with a tolerance of 0, else when the step is
+    settled or the next window would pass the longest dwell (at least MIN_WINDOWS windows).
+
+    Returns
+    -------
+    starts : list of int
+        First sample of each window.
+    first : int
+        Index of the first window of the estimate.
+    uncertainty, drift : float
+        Of the estimate (nan with a tolerance of 0), see :func:`window_statistics`.
+    settled : bool
+    """
+    starts, h = [], []
+    while True:
+        starts.append(sine.n_samples)
+        window = play(sine.dwell(window_s))
+        if rule.tolerance == 0:
+            return starts, 0, np.nan, np.nan, True
+        h.append(window_h(window, f))
+        first, uncertainty, drift = window_statistics(np.array(h))
+        if len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance:
+            return starts, first, uncertainty, drift, True
+        if len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12):
+            return starts, first, uncertainty, drift, False
+
+
+def _checked(frequencies, dt, rule: DwellRule) -> np.ndarray:
+    """The step frequencies as a float array, after checking them and `rule` (raises
+    :class:`~mgsp_core.validation.InputError` naming the field)."""
+    frequencies = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    check_positive("dt", dt)
+    if frequencies.ndim != 1:
+        fail("frequencies", frequencies.tolist(), "give one frequency per step (1-D)")
+    for k, f in enumerate(frequencies.tolist()):
+        check_positive(f"frequencies[{k}]", f)
+        check_below_nyquist(f"frequencies[{k}]", f, dt)
+    for name, low in (("settle_cycles", 0), ("measure_cycles", 1)):
+        cycles = getattr(rule, name)
+        if np.shape(cycles) != frequencies.shape:
+            fail(f"DwellRule.{name}", cycles, f"give one integer per step ({frequencies.size})")
+        for k, c in enumerate(np.asarray(cycles).tolist()):
+            check_integer(f"DwellRule.{name}[{k}]", c, low)
+    check_integer("DwellRule.ramp_cycles", rule.ramp_cycles, 0)
+    if rule.ramp_cycles > rule.settle_cycles[0]:
+        fail("DwellRule.ramp_cycles", rule.ramp_cycles, f"must be <= settle_cycles[0] = "
+                                                        f"{int(rule.settle_cycles[0])} (the start taper "
+                                                        f"is part of the first step's settling)")
+    check_positive("DwellRule.transition_s", rule.transition_s)
+    check_range("DwellRule.tolerance", rule.tolerance, 0.0, 1.0, hi_open=True)
+    if rule.tolerance > 0:
+        check_positive("DwellRule.max_dwell_s", rule.max_dwell_s)
+    return frequencies

@@ -22,7 +22,7 @@ import itertools
 import os
 import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -125,57 +125,91 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
         :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s].
     """
+    master = _master(cache_dir, fmu_path)
+    t0 = time.perf_counter()
+    run = _run_swept if settings.excitation == "swept" else _run_stepped
+    m = run(case, settings, master)
+    return {
+        "frequency": m.frequency, "H": m.H, "coherence": m.coherence,
+        "dissipated_energy_j": float(m.outputs["particle_dissipated_energy"][-1]),
+        "max_kinetic_energy_j": float(np.max(m.outputs["particle_kinetic_energy"])),
+        "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
+        "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), **m.per_step,
+    }
+
+
+@dataclass(frozen=True)
+class _Measured:
+    """What one excitation kind gives of a case (see :func:`run_case` for the fields).
+
+    Attributes
+    ----------
+    frequency : ndarray, shape (n_f,)
+    H, coherence : ndarray, shape (6, n_f)
+    outputs : dict of str -> ndarray, shape (n,)
+        The :data:`RECORDED` FMU outputs at every sample.
+    simulated_s : float
+    nperseg, nfft : int
+        Of the Welch estimate (0 for a stepped sine).
+    per_step : dict of str -> ndarray, shape (n_f,)
+        The stepped sine's ``step_*`` results (empty for a swept sine).
+    """
+
+    frequency: np.ndarray
+    H: np.ndarray
+    coherence: np.ndarray
+    outputs: dict
+    simulated_s: float
+    nperseg: int = 0
+    nfft: int = 0
+    per_step: dict = field(default_factory=dict)
+
+
+def _run_swept(case: Case, s: SweepSettings, master) -> _Measured:
+    """The paper's linear swept sine through the FMU (one run of fmpy), H1 by `s.estimator`."""
     from harness.excitation import linear_sweep
-    from harness.frf import stepped_sine_frf, transmissibility
+    from harness.frf import transmissibility
     from harness.master import base_motion_input
+
+    h = s.output_interval_s
+    ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, s.amplitude(case.input), t_ramp=s.ramp_s,
+                      t_tail=s.tail_s)
+    rec = master.run(base_motion_input(case.input, ex), RECORDED, h, case.parameters(s),
+                     stop_time=float(ex.time[-1]))
+    n = min(ex.time.size, rec.time.size)
+    if n < ex.time.size - 1:
+        raise RuntimeError(f"case {case.name()}: the FMU stopped at t = {rec.time[-1]:.6g} s of "
+                           f"{ex.time[-1]:.6g} s")
+    outputs = {k: v[:n] for k, v in rec.outputs.items()}
+    y = np.vstack([outputs[f"payload_{a}"] for a in AXES])
+    est = transmissibility(ex.displacement[:n], y, h, settings=s.frf_settings(n))
+    band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
+    return _Measured(est.frequency[band], est.H[:, band], est.coherence[:, band], outputs,
+                     float(rec.time[n - 1]), est.settings.nperseg, est.settings.nfft)
+
+
+def _run_stepped(case: Case, s: SweepSettings, master) -> _Measured:
+    """The stepped sine of `s.dwell_rule()` through the FMU, the master stepping it
+    (:meth:`harness.master.FmuMaster.stepper`); the input's three payload axes judge when a
+    step is steady."""
+    from harness.frf import stepped_sine_frf
     from harness.presets import PAPER_OUTPUTS
     from harness.stepped import measure_stepped
 
-    s = settings
-    h = s.output_interval_s
-    amplitude = s.amplitude(case.input)
-    master = _master(cache_dir, fmu_path)
-    t0 = time.perf_counter()
-    extra = {}
-    if s.excitation == "swept":
-        ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, amplitude, t_ramp=s.ramp_s,
-                          t_tail=s.tail_s)
-        rec = master.run(base_motion_input(case.input, ex), RECORDED, h, case.parameters(s),
-                         stop_time=float(ex.time[-1]))
-        n = min(ex.time.size, rec.time.size)
-        if n < ex.time.size - 1:
-            raise RuntimeError(f"case {case.name()}: the FMU stopped at t = {rec.time[-1]:.6g} s of "
-                               f"{ex.time[-1]:.6g} s")
-        outputs = {k: v[:n] for k, v in rec.outputs.items()}
-        y = np.vstack([outputs[f"payload_{a}"] for a in AXES])
-        est = transmissibility(ex.displacement[:n], y, h, settings=s.frf_settings(n))
-        band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
-        freq, H, coherence = est.frequency[band], est.H[:, band], est.coherence[:, band]
-        nperseg, nfft = est.settings.nperseg, est.settings.nfft
-        simulated = float(rec.time[n - 1])
-    else:
-        a = case.input
-        advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, h,
-                                     case.parameters(s))
-        judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
-        steps = measure_stepped(advance, y0, s.frequencies_hz, h, amplitude, s.dwell_rule(), judged)
-        ex = steps.excitation
-        outputs = dict(zip(RECORDED, steps.outputs))
-        y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
-        est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices)
-        freq, H = est.frequency, est.H
-        coherence = np.full(H.shape, np.nan)  # not defined for a fitted fundamental
-        nperseg = nfft = 0
-        simulated = float(ex.time[-1])
-        extra = {"step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
-                 "step_settled": steps.settled, "step_dwell_s": steps.dwell_s}
-    return {
-        "frequency": freq, "H": H, "coherence": coherence,
-        "dissipated_energy_j": float(outputs["particle_dissipated_energy"][-1]),
-        "max_kinetic_energy_j": float(np.max(outputs["particle_kinetic_energy"])),
-        "wall_time_s": time.perf_counter() - t0, "simulated_s": simulated,
-        "nperseg": nperseg, "nfft": nfft, "host": os.getpid(), **extra,
-    }
+    a = case.input
+    advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, s.output_interval_s,
+                                 case.parameters(s))
+    judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
+    steps = measure_stepped(advance, y0, s.frequencies_hz, s.output_interval_s, s.amplitude(a),
+                            s.dwell_rule(), judged)
+    ex = steps.excitation
+    outputs = dict(zip(RECORDED, steps.outputs))
+    y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
+    est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices)
+    coherence = np.full(est.H.shape, np.nan)  # not defined for a fitted fundamental
+    return _Measured(est.frequency, est.H, coherence, outputs, float(ex.time[-1]), per_step={
+        "step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
+        "step_settled": steps.settled, "step_dwell_s": steps.dwell_s})
 
 
 def _run_case_job(case, settings, cache_dir, fmu_path=None):
@@ -233,7 +267,7 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
         Address of a dask.distributed scheduler; default: local worker processes
         (``settings.jobs``; 1 runs in this process).
     cache_dir : path, optional
-        FMU cache (default :func:`harness.master.default_cache_dir`).
+        FMU cache (default :func:`mgsp_core.cache.root`).
     progress : bool
         Show a tqdm progress bar with the time remaining.
     on_case_done : callable(case, result), optional

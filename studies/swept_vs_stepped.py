@@ -34,15 +34,17 @@ STEPS = {0.25: np.linspace(25.0, 32.0, 11), 0.93: np.linspace(24.0, 31.0, 11)}
 
 def run(spec, out):
     """Simulate one (kind, fill, T) and save its record."""
-    from harness.excitation import linear_sweep, stepped_sine
+    from harness.excitation import linear_sweep
     from harness.master import FmuMaster, base_motion_input, ensure_fmu
+    from harness.stepped import DwellRule, stepped_sine
 
     kind, fill, duration = spec
     extra = {}
     if kind == "sweep":
         ex = linear_sweep(F_START, F_END, duration, H, AMPLITUDE, t_ramp=0.02, t_tail=1.0)
     else:
-        ss = stepped_sine(STEPS[fill], H, AMPLITUDE, settle_cycles=30, measure_cycles=10, ramp_cycles=3)
+        n = STEPS[fill].size
+        ss = stepped_sine(STEPS[fill], H, AMPLITUDE, DwellRule(np.full(n, 30), np.full(n, 10), 0.05, 3))
         ex, extra = ss.excitation, {"step_frequency": ss.step_frequency, "slices": ss.measure_slices}
     master = FmuMaster(ensure_fmu(None))
     t0 = time.perf_counter()

@@ -1,10 +1,12 @@
-"""Tests of harness.excitation against closed forms, scipy's chirp and finite differences."""
+"""Tests of harness.excitation against closed forms, scipy's chirp and finite differences
+(the stepped sine made of its blocks is tested in test_stepped.py)."""
 
 import numpy as np
 import pytest
 from scipy import signal
 
 from harness import excitation as ex
+from mgsp_core.validation import InputError
 
 
 def assert_close(actual, expected, *, rtol=0.0, atol=0.0, quantity):
@@ -189,7 +191,7 @@ def test_untapered_sweep_velocity_jumps_as_paper():
         "velocity at t = 0 of the untapered sweep (2 pi f_s A)"
 
 
-# ----------------------------------------------------------------------- stepped sine
+# ------------------------------------------------------------ phase-continuous sine
 
 
 def test_smoothstep_closed_form():
@@ -227,45 +229,6 @@ def test_continuous_sine_blocks_join_without_seams():
     assert after.time[0] == pytest.approx(0.7, abs=dt), "blocks continue the sample grid"
 
 
-def test_stepped_sine_steps_and_measure_windows():
-    freqs, dt, acc, tr = np.array([5.0, 12.5, 40.0]), 1e-4, 2.0, 0.03
-    s = ex.stepped_sine(freqs, dt, acc, amplitude_kind="acceleration",
-                        settle_cycles=6, measure_cycles=10, ramp_cycles=3, transition_s=tr)
-    e = s.excitation
-    assert_close(s.step_frequency, freqs, quantity="step frequencies")
-    dwell_start = 0.0
-    for k, f in enumerate(freqs):
-        start, stop = s.measure_slices[k]
-        t = e.time[start:stop]
-        assert t[0] == pytest.approx(dwell_start + 6 / f, abs=dt), f"window {k} start [s]"
-        assert (stop - start) * dt * f == pytest.approx(10, abs=2 * dt * f), \
-            f"measure window length of step {k} [cycles]"
-        assert_close(e.frequency[start:stop], f, quantity=f"frequency of step {k}")
-        # Steady part: a sine of constant amplitude at f (phase carried over from before).
-        omega, amp = 2 * np.pi * f, acc / (2 * np.pi * f) ** 2
-        x, v, a = (getattr(e, n)[start:stop] for n in ("displacement", "velocity", "acceleration"))
-        assert_close(np.hypot(x, v / omega), amp, rtol=1e-12, quantity=f"amplitude in window {k}")
-        assert_close(a, -omega**2 * x, atol=1e-12 * acc, quantity=f"acceleration in window {k}")
-        dwell_start += 16 / f + tr
-
-
-def test_stepped_sine_derivatives_through_transitions_and_start_at_rest():
-    dt = 1e-5
-    s = ex.stepped_sine([10.0, 20.0, 13.0], dt, 1e-3, settle_cycles=3, measure_cycles=2,
-                        ramp_cycles=2, transition_s=0.04)
-    e = s.excitation
-    assert_close(second_difference(e.displacement, dt), e.acceleration[1:-1],
-                 atol=1e-5 * np.abs(e.acceleration).max(), quantity="stepped sine acceleration")
-    assert_close(central_difference(e.displacement, dt), e.velocity[1:-1],
-                 atol=1e-5 * np.abs(e.velocity).max(), quantity="stepped sine velocity")
-    assert_close(central_difference(e.velocity, dt), e.acceleration[1:-1],
-                 atol=1e-5 * np.abs(e.acceleration).max(), quantity="stepped sine jerk-free")
-    for name in ("displacement", "velocity", "acceleration"):
-        assert getattr(e, name)[0] == 0.0, f"{name} at t = 0"
-    assert np.all(np.abs(np.diff(e.frequency)) < 20.0 * dt / 0.04 * 2), \
-        "the frequency changes smoothly (no jump between steps)"
-
-
 # ------------------------------------------------------------------------ validation
 
 GOOD = dict(f_s=5.0, f_end=300.0, t_end=1.0, dt=1e-4, amplitude=1e-3)
@@ -273,53 +236,42 @@ GOOD = dict(f_s=5.0, f_end=300.0, t_end=1.0, dt=1e-4, amplitude=1e-3)
 
 @pytest.mark.parametrize("sweep", [ex.linear_sweep, ex.log_sweep])
 @pytest.mark.parametrize("name, value, pattern", [
-    ("f_s", 0.0, r"f_s must be a finite number > 0, got 0\.0"),
-    ("f_s", np.nan, r"f_s must be a finite number > 0, got nan"),
-    ("f_end", 4.0, r"f_end must be > f_s = 5\.0 Hz, got 4\.0"),
-    ("f_end", 6000.0, r"f_end must be below the Nyquist frequency .*5000\.0 Hz.*6000\.0"),
-    ("t_end", -1.0, r"t_end must be a finite number > 0, got -1\.0"),
-    ("dt", 0.0, r"dt must be a finite number > 0, got 0\.0"),
-    ("amplitude", np.inf, r"amplitude must be a finite number > 0, got inf"),
-    ("amplitude", -2.0, r"amplitude must be a finite number > 0, got -2\.0"),
+    ("f_s", 0.0, r"^f_s = 0\.0: must be > 0$"),
+    ("f_s", np.nan, r"^f_s = nan: must be a finite number$"),
+    ("f_end", 4.0, r"^f_end = 4\.0: must be > f_s = 5 Hz$"),
+    ("f_end", 6000.0, (r"^f_end = 6000\.0: must be below the Nyquist frequency 1/\(2 dt\) = 5000 Hz of "
+                       r"dt = 0\.0001 s$")),
+    ("t_end", -1.0, r"^t_end = -1\.0: must be > 0$"),
+    ("dt", 0.0, r"^dt = 0\.0: must be > 0$"),
+    ("amplitude", np.inf, r"^amplitude = inf: must be a finite number$"),
+    ("amplitude", -2.0, r"^amplitude = -2\.0: must be > 0$"),
 ])
 def test_sweep_validation_messages(sweep, name, value, pattern):
-    with pytest.raises(ValueError, match=pattern):
+    with pytest.raises(InputError, match=pattern):
         sweep(**{**GOOD, name: value})
 
 
 @pytest.mark.parametrize("keyword, value, pattern", [
-    ("amplitude_kind", "velocity", r"amplitude_kind must be one of .*, got 'velocity'"),
-    ("t_ramp", 0.6, r"t_ramp must be <= t_end / 2 = 0\.5 s, got 0\.6"),
-    ("t_ramp", -0.1, r"t_ramp must be a finite number >= 0, got -0\.1"),
-    ("t_tail", -1.0, r"t_tail must be a finite number >= 0, got -1\.0"),
+    ("amplitude_kind", "velocity", r"^amplitude_kind = 'velocity': choose from displacement, acceleration$"),
+    ("t_ramp", 0.6, r"^t_ramp = 0\.6: must be <= t_end / 2 = 0\.5 s$"),
+    ("t_ramp", -0.1, r"^t_ramp = -0\.1: must be >= 0$"),
+    ("t_tail", -1.0, r"^t_tail = -1\.0: must be >= 0$"),
 ])
 def test_sweep_keyword_validation_messages(keyword, value, pattern):
-    with pytest.raises(ValueError, match=pattern):
+    with pytest.raises(InputError, match=pattern):
         ex.linear_sweep(**GOOD, **{keyword: value})
 
 
-@pytest.mark.parametrize("kwargs, pattern", [
-    (dict(frequencies=[10.0, -1.0]), r"frequencies must be .* > 0 Hz"),
-    (dict(frequencies=[10.0, 6000.0]), r"frequencies must be below the Nyquist .*6000\.0"),
-    (dict(measure_cycles=0), r"measure_cycles must be an integer >= 1, got 0"),
-    (dict(settle_cycles=2, ramp_cycles=3), r"ramp_cycles must be <= the first step.s settle_cycles = 2"),
-    (dict(dt=-1e-4), r"dt must be a finite number > 0, got -0\.0001"),
+@pytest.mark.parametrize("args, pattern", [
+    (dict(frequency=6000.0), r"^frequency = 6000\.0: must be below the Nyquist frequency"),
+    (dict(ramp_s=-1.0), r"^ramp_s = -1\.0: must be >= 0$"),
+    (dict(amplitude_kind="jerk"), r"^amplitude_kind = 'jerk': choose from"),
 ])
-def test_stepped_sine_validation_messages(kwargs, pattern):
-    args = {**dict(frequencies=[10.0], dt=1e-4, amplitude=1.0), **kwargs}
-    with pytest.raises(ValueError, match=pattern):
-        ex.stepped_sine(**args)
+def test_continuous_sine_validation_messages(args, pattern):
+    with pytest.raises(InputError, match=pattern):
+        ex.ContinuousSine(**{**dict(frequency=10.0, dt=1e-4, amplitude=1e-3), **args})
 
 
-def test_stepped_sine_per_step_cycles():
-    """Cycle counts given per step: each step's measure window starts after its own settle
-    cycles and holds its own measure cycles."""
-    dt, freqs = 1e-4, np.array([10.0, 50.0])
-    s = ex.stepped_sine(freqs, dt, 1e-3, settle_cycles=[4, 20], measure_cycles=[2, 10], ramp_cycles=1)
-    for k, (f, settle, measure) in enumerate(zip(freqs, (4, 20), (2, 10))):
-        start, stop = s.measure_slices[k]
-        t_step = s.excitation.time[s.excitation.frequency == f][0]
-        assert abs(s.excitation.time[start] - t_step - settle / f) <= dt
-        assert abs((stop - start) * dt - measure / f) <= 1.5 * dt
-    with pytest.raises(ValueError, match="one integer per step"):
-        ex.stepped_sine(freqs, dt, 1e-3, settle_cycles=[4, 5, 6])
+def test_taper_validation_message():
+    with pytest.raises(InputError, match=r"^t_ramp = 0\.6: must be <= duration / 2 = 0\.5 s$"):
+        ex.taper(np.zeros(3), 1.0, 0.6)

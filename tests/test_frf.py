@@ -6,6 +6,7 @@ from scipy import signal
 
 from harness import excitation as ex
 from harness import frf
+from harness.stepped import DwellRule, stepped_sine
 
 DT = 1e-3  # s
 PERIOD = 1024  # samples
@@ -223,8 +224,8 @@ def test_stepped_sine_frf_is_exact_for_fir_in_steady_state():
     glide ends, longer than the 4 ms memory of the 41-tap FIR at dt = 1e-4 s; so the output
     there is exactly the steady sine |H| A sin(omega t + angle H)."""
     dt = 1e-4
-    stepped = ex.stepped_sine([5.0, 17.3, 60.0, 210.0], dt, 1e-3, settle_cycles=10,
-                              measure_cycles=10, ramp_cycles=3)
+    stepped = stepped_sine([5.0, 17.3, 60.0, 210.0], dt, 1e-3,
+                           DwellRule(np.full(4, 10), np.full(4, 10), 0.05, 3))
     taps = signal.firwin(41, 80.0, fs=1.0 / dt)
     x = stepped.excitation.displacement
     y = np.array([signal.lfilter(taps, 1.0, x), signal.lfilter(-2.0 * taps, 1.0, x)])
@@ -361,7 +362,8 @@ def test_full_record_estimator_gives_the_peak_of_a_swept_sdof(zeta):
     """A 30 Hz SDOF base-excitation transmissibility under the paper's 5-300 Hz sweep in 4 s
     with a ring-down tail: the sweep settings' full-record estimate matches the analytic
     peak within 0.5 % (and the whole curve in 20-40 Hz within 1 %); MATLAB's tfestimate
-    defaults bias it by more than 3 % (the reason the presets use the full record)."""
+    defaults, which the quick preset uses as the paper did, bias it by more than 3 % (why
+    ``estimator="full-record"`` is offered; the paper preset is a stepped sine)."""
     from harness.presets import SweepSettings
 
     wn, h = 2 * np.pi * 30.0, 5e-5

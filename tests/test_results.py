@@ -8,8 +8,8 @@ import pytest
 
 from harness.figures import figure_data, paper_figures, plot_pair
 from harness.presets import SweepSettings
-from harness.results import (PAPER_PAIRS, PAPER_PEAKS, assemble, peak_amplification, read_netcdf,
-                             summary_table, write_all)
+from harness.results import (LABEL, PAPER_FIGURE, PAPER_PAIRS, PAPER_PEAKS, UFF58_ONE_POINT_NOTE, assemble,
+                             peak_amplification, read_netcdf, summary_table, write_all)
 from harness.sweep import cases
 
 F = np.linspace(5.0, 300.0, 600)
@@ -79,20 +79,76 @@ def test_csv_and_uff58(ds, tmp_path):
     np.testing.assert_allclose(s["data"], ds["H"].sel(seed=0, fill=fill0, input="z", output="z").values,
                                rtol=1e-9)
     np.testing.assert_allclose(s["x"], F, rtol=1e-5)  # UFF58 writes the abscissa increment in 6 digits
+    assert UFF58_ONE_POINT_NOTE not in paths["table"].read_text()
 
 
-def test_summary_table_beside_paper(ds):
-    text = summary_table(ds)
-    lines = [line for line in text.splitlines() if line.startswith("| ")]
-    assert len(lines) == 1 + len(PAPER_PAIRS)
-    zz = next(line for line in lines if line.startswith("| Z/Z (3)"))
-    peak, _ = peak_amplification(ds)
-    a = float(peak.sel(seed=0, fill=0.25, input="z", output="z"))
-    b = float(peak.sel(seed=0, fill=0.93, input="z", output="z"))
-    assert f"{100 * (b / a - 1):+.0f} %" in zz
-    assert "| 25 | 8 | -68 % |" in zz
-    assert PAPER_PEAKS[("rz", "rz")] == (298.5, 268.5)
-    assert "θZ/θZ (14)" in text
+def test_one_frequency_writes_everything_but_uff58(tmp_path):
+    """A stepped sweep of one frequency: pyuff cannot write a one-point abscissa, so no UFF58
+    file is written and summary.md says why; the NetCDF, CSV, table and figures are written."""
+    s = SweepSettings(preset="one", fills=(0.0, 0.25), inputs=("rz",), excitation="stepped",
+                      frequencies_hz=(28.0,)).validated()
+    one = np.ones(1)
+    results = {c: {"frequency": np.array([28.0]), "H": np.full((6, 1), 2.0 + c.fill * 1j),
+                   "coherence": np.full((6, 1), np.nan), "dissipated_energy_j": c.fill,
+                   "max_kinetic_energy_j": 0.0, "wall_time_s": 1.0, "simulated_s": 5.0, "nperseg": 0,
+                   "nfft": 0, "host": 1, "step_uncertainty": 0.01 * one, "step_drift": 0.01 * one,
+                   "step_settled": one.astype(bool), "step_dwell_s": one}
+               for c in cases(s)}
+    ds = assemble(results, s)
+    paths = write_all(ds, tmp_path)
+    assert paths["uff58"] == [] and not (tmp_path / "uff58").exists()
+    assert UFF58_ONE_POINT_NOTE in paths["table"].read_text()
+    np.testing.assert_array_equal(read_netcdf(paths["netcdf"])["H"].values, ds["H"].values)
+    with open(paths["csv"]) as fh:
+        assert len(list(csv.DictReader(fh))) == 2 * 6
+    assert "| θZ/θZ (14) | 2 @ 28 Hz | 2.02 @ 28 Hz |" in summary_table(ds)
+    assert [p.name for p in paper_figures(ds, tmp_path / "figures")] == [
+        "fig12_rx_over_rz.png", "fig13_ry_over_rz.png", "fig14_rz_over_rz.png"]
+
+
+def shown(text):
+    """A number of the table (a trailing ' %', '*' or '‡' dropped)."""
+    return float(text.rstrip("*‡").removesuffix(" %"))
+
+
+def cells(line):
+    """The cells of a Markdown table row."""
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+#: the table's rounding (3 significant digits, whole numbers from 100) is within 0.5 %
+DISPLAYED = 5.01e-3
+
+
+@pytest.mark.parametrize("grid_point", [None, {"seed": 1}])
+def test_summary_table_beside_paper(ds, grid_point):
+    """Each row is the Dataset's peak |H| and its frequency per fill at the grid point asked
+    for (default the first), our change from 25 % to 93 % fill, and the paper's values and
+    change from PAPER_PEAKS."""
+    text = summary_table(ds, grid_point)
+    header, _, *rows = [cells(line) for line in text.splitlines() if line.startswith("|")]
+    fills = [float(f) for f in ds["fill"].values]
+    assert header == ["pair (fig.)", *[f"{100 * f:g} %" for f in fills], "ours 25→93 %",
+                      "paper 25 %", "paper 93 %", "paper 25→93 %"]
+    pairs = [(i, o) for i, o in PAPER_PAIRS if i in ds["input"].values]
+    assert len(rows) == len(pairs) == len(PAPER_PAIRS)
+    mag = np.abs(ds["H"].sel(seed=(grid_point or {}).get("seed", 0)))
+    for (i, o), row in zip(pairs, rows):
+        name, *ours, change, paper_25, paper_93, paper_change = row
+        assert name == f"{LABEL[o]}/{LABEL[i]} ({PAPER_FIGURE[(i, o)]})"
+        peaks = {}
+        for f, cell in zip(fills, ours):
+            h = mag.sel(fill=f, input=i, output=o).values
+            value, frequency = cell.split(" @ ")
+            peaks[f] = h.max()
+            assert shown(value) == pytest.approx(h.max(), rel=DISPLAYED), f"{o}/{i} peak at {f:g} fill"
+            assert shown(frequency.removesuffix(" Hz")) == pytest.approx(F[h.argmax()], abs=0.5)
+        assert shown(change) == pytest.approx(100 * (peaks[0.93] / peaks[0.25] - 1), abs=0.5)
+        p25, p93 = PAPER_PEAKS[(i, o)]
+        assert shown(paper_25) == pytest.approx(p25, rel=DISPLAYED)
+        assert shown(paper_93) == pytest.approx(p93, rel=DISPLAYED)
+        assert shown(paper_change) == pytest.approx(100 * (p93 / p25 - 1), abs=0.5)
+        assert paper_25.endswith("*") == ((i, o) == ("rz", "rz")), "θZ/θZ's paper value is without particles"
     assert "not a steady state" not in text, "a swept sine's zero-fill column needs no warning"
     stepped = ds.copy()
     stepped.attrs["excitation"] = "stepped sine, 28 steps 5-300 Hz"

@@ -1,12 +1,16 @@
-"""Tests of harness.stepped: the stepped sine that dwells until steady, on discrete linear
-systems whose frequency response is known exactly."""
+"""Tests of harness.stepped: the stepped sine's one schedule, as a fixed-dwell signal made
+beforehand and as a dwell until steady on discrete linear systems whose frequency response
+is known exactly."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 from scipy import signal
 
 from harness.frf import stepped_sine_frf
-from harness.stepped import DwellRule, measure_stepped, window_statistics
+from harness.stepped import DwellRule, measure_stepped, stepped_sine, window_statistics
+from mgsp_core.validation import InputError
 
 DT = 1e-4
 F_N, ZETA = 30.0, 0.02
@@ -62,7 +66,102 @@ def run(rule, noise=0.0):
 def rule(tolerance, settle_s=0.1, max_dwell_s=4.0):
     settle = np.maximum(np.ceil(settle_s * STEPS).astype(int), 3)
     measure = np.maximum(np.ceil(0.1 * STEPS).astype(int), 3)
-    return DwellRule(settle, measure, tolerance, max_dwell_s, 0.05, 2)
+    return DwellRule(settle, measure, 0.05, 2, tolerance=tolerance, max_dwell_s=max_dwell_s)
+
+
+def fixed(n_steps, settle_cycles, measure_cycles, ramp_cycles, transition_s=0.05):
+    """A fixed-dwell rule with the same cycle counts at every step."""
+    return DwellRule(np.full(n_steps, settle_cycles), np.full(n_steps, measure_cycles), transition_s,
+                     ramp_cycles)
+
+
+def assert_close(actual, expected, *, rtol=0.0, atol=0.0, quantity):
+    """assert_allclose whose failure message names the quantity."""
+    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol,
+                               err_msg=f"{quantity} differs from its reference")
+
+
+def central_difference(values, dt):
+    """Second-order central difference of samples, shape (n - 2,)."""
+    return (values[2:] - values[:-2]) / (2.0 * dt)
+
+
+def second_difference(values, dt):
+    """Second-order central second difference of samples, shape (n - 2,)."""
+    return (values[2:] - 2.0 * values[1:-1] + values[:-2]) / dt**2
+
+
+# ---------------------------------------------------------------- the fixed-dwell signal
+
+
+def test_stepped_sine_steps_and_measure_windows():
+    freqs, dt, acc, tr = np.array([5.0, 12.5, 40.0]), 1e-4, 2.0, 0.03
+    s = stepped_sine(freqs, dt, acc, fixed(3, 6, 10, 3, transition_s=tr), amplitude_kind="acceleration")
+    e = s.excitation
+    assert_close(s.step_frequency, freqs, quantity="step frequencies")
+    dwell_start = 0.0
+    for k, f in enumerate(freqs):
+        start, stop = s.measure_slices[k]
+        t = e.time[start:stop]
+        assert t[0] == pytest.approx(dwell_start + 6 / f, abs=dt), f"window {k} start [s]"
+        assert (stop - start) * dt * f == pytest.approx(10, abs=2 * dt * f), \
+            f"measure window length of step {k} [cycles]"
+        assert_close(e.frequency[start:stop], f, quantity=f"frequency of step {k}")
+        # Steady part: a sine of constant amplitude at f (phase carried over from before).
+        omega, amp = 2 * np.pi * f, acc / (2 * np.pi * f) ** 2
+        x, v, a = (getattr(e, n)[start:stop] for n in ("displacement", "velocity", "acceleration"))
+        assert_close(np.hypot(x, v / omega), amp, rtol=1e-12, quantity=f"amplitude in window {k}")
+        assert_close(a, -omega**2 * x, atol=1e-12 * acc, quantity=f"acceleration in window {k}")
+        dwell_start += 16 / f + tr
+    assert s.measure_slices[-1, 1] == e.time.size, "the record ends with the last window"
+
+
+def test_stepped_sine_derivatives_through_transitions_and_start_at_rest():
+    dt = 1e-5
+    s = stepped_sine([10.0, 20.0, 13.0], dt, 1e-3, fixed(3, 3, 2, 2, transition_s=0.04))
+    e = s.excitation
+    assert_close(second_difference(e.displacement, dt), e.acceleration[1:-1],
+                 atol=1e-5 * np.abs(e.acceleration).max(), quantity="stepped sine acceleration")
+    assert_close(central_difference(e.displacement, dt), e.velocity[1:-1],
+                 atol=1e-5 * np.abs(e.velocity).max(), quantity="stepped sine velocity")
+    assert_close(central_difference(e.velocity, dt), e.acceleration[1:-1],
+                 atol=1e-5 * np.abs(e.acceleration).max(), quantity="stepped sine jerk-free")
+    for name in ("displacement", "velocity", "acceleration"):
+        assert getattr(e, name)[0] == 0.0, f"{name} at t = 0"
+    assert np.all(np.abs(np.diff(e.frequency)) < 20.0 * dt / 0.04 * 2), \
+        "the frequency changes smoothly (no jump between steps)"
+
+
+def test_stepped_sine_per_step_cycles():
+    """Cycle counts per step: each step's measure window starts after its own settle cycles
+    and holds its own measure cycles."""
+    dt, freqs = 1e-4, np.array([10.0, 50.0])
+    s = stepped_sine(freqs, dt, 1e-3, DwellRule(np.array([4, 20]), np.array([2, 10]), 0.05, 1))
+    for k, (f, settle, measure) in enumerate(zip(freqs, (4, 20), (2, 10))):
+        start, stop = s.measure_slices[k]
+        t_step = s.excitation.time[s.excitation.frequency == f][0]
+        assert abs(s.excitation.time[start] - t_step - settle / f) <= dt
+        assert abs((stop - start) * dt - measure / f) <= 1.5 * dt
+
+
+def test_a_fixed_dwell_run_plays_the_signal_made_beforehand():
+    """One schedule: measure_stepped with a tolerance of 0 plays stepped_sine's signal, bit for
+    bit, measures the same windows, one per step, and dwells settle + measure cycles."""
+    fixed_rule = rule(0.0)
+    rec = measure_stepped(advancer(sdof_system()), [0.0], STEPS, DT, 1e-4, fixed_rule, [0])
+    signal_ = stepped_sine(STEPS, DT, 1e-4, fixed_rule)
+    for name in ("time", "displacement", "velocity", "acceleration", "frequency"):
+        np.testing.assert_array_equal(getattr(rec.excitation, name), getattr(signal_.excitation, name),
+                                      err_msg=name)
+    np.testing.assert_array_equal(rec.measure_slices, signal_.measure_slices)
+    np.testing.assert_array_equal(rec.step_frequency, signal_.step_frequency)
+    assert (rec.windows == 1).all() and rec.settled.all()
+    assert np.isnan(rec.uncertainty).all() and np.isnan(rec.drift).all()
+    assert_close(rec.dwell_s, (fixed_rule.settle_cycles + fixed_rule.measure_cycles) / STEPS, rtol=1e-12,
+                 quantity="dwell of a fixed step")
+
+
+# ---------------------------------------------------------------- dwelling until steady
 
 
 def test_dwelling_until_steady_gives_the_steady_state_where_a_fixed_dwell_does_not():
@@ -120,15 +219,55 @@ def test_window_statistics():
     assert np.isnan(uncertainty) and np.isnan(drift)
 
 
-@pytest.mark.parametrize("change, pattern", [
-    (dict(tolerance=-0.1), r"DwellRule.tolerance must be in \[0, 1\), got -0.1"),
-    (dict(max_dwell_s=0.0), r"DwellRule.max_dwell_s must be a finite number > 0 s, got 0.0"),
-    (dict(measure_cycles=np.array([3])), r"DwellRule.measure_cycles must be 8 integers"),
-    (dict(ramp_cycles=99), r"DwellRule.ramp_cycles must be an integer in \[0, settle_cycles\[0\]"),
-])
-def test_bad_rule_is_refused_with_the_field_named(change, pattern):
-    import dataclasses
+# ------------------------------------------------------------------------ validation
 
-    with pytest.raises(ValueError, match=pattern):
-        measure_stepped(advancer(sdof_system()), [0.0], STEPS, DT, 1e-4,
-                        dataclasses.replace(rule(0.01), **change), [0])
+
+def open_loop(frequencies, dt, rule_):
+    return stepped_sine(frequencies, dt, 1e-4, rule_)
+
+
+def closed_loop(frequencies, dt, rule_):
+    return measure_stepped(advancer(sdof_system()), [0.0], frequencies, dt, 1e-4, rule_, [0])
+
+
+@pytest.mark.parametrize("run", [open_loop, closed_loop])
+@pytest.mark.parametrize("frequencies, dt, change, pattern", [
+    ([10.0, -1.0], DT, {}, r"^frequencies\[1\] = -1\.0: must be > 0$"),
+    ([10.0, 6000.0], DT, {}, (r"^frequencies\[1\] = 6000\.0: must be below the Nyquist frequency "
+                              r"1/\(2 dt\) = 5000 Hz of dt = 0\.0001 s$")),
+    ([[10.0, 20.0]], DT, {}, r"^frequencies = \[\[10\.0, 20\.0\]\]: give one frequency per step \(1-D\)$"),
+    ([10.0, 20.0], -1e-4, {}, r"^dt = -0\.0001: must be > 0$"),
+    ([10.0, 20.0], DT, dict(measure_cycles=np.array([3])),
+     r"^DwellRule\.measure_cycles = array\(\[3\]\): give one integer per step \(2\)$"),
+    ([10.0, 20.0], DT, dict(measure_cycles=np.array([3, 0])),
+     r"^DwellRule\.measure_cycles\[1\] = 0: must be an integer in \[1, inf\]$"),
+    ([10.0, 20.0], DT, dict(settle_cycles=np.array([3.0, 3.0])),
+     r"^DwellRule\.settle_cycles\[0\] = 3\.0: must be an integer$"),
+    ([10.0, 20.0], DT, dict(ramp_cycles=4), r"^DwellRule\.ramp_cycles = 4: must be <= settle_cycles\[0\] = 3 "),
+    ([10.0, 20.0], DT, dict(transition_s=0.0), r"^DwellRule\.transition_s = 0\.0: must be > 0$"),
+])
+def test_bad_schedule_is_refused_with_the_field_named(run, frequencies, dt, change, pattern):
+    """The fixed-dwell signal and the run share their checks: the same message from both."""
+    with pytest.raises(InputError, match=pattern):
+        run(frequencies, dt, dataclasses.replace(fixed(2, 3, 3, 2), **change))
+
+
+@pytest.mark.parametrize("change, pattern", [
+    (dict(tolerance=-0.1), r"^DwellRule\.tolerance = -0\.1: must lie in \[0, 1\)$"),
+    (dict(max_dwell_s=0.0), r"^DwellRule\.max_dwell_s = 0\.0: must be > 0$"),
+    (dict(max_dwell_s=np.inf), r"^DwellRule\.max_dwell_s = inf: must be a finite number$"),
+])
+def test_bad_dwell_until_steady_is_refused_with_the_field_named(change, pattern):
+    with pytest.raises(InputError, match=pattern):
+        closed_loop(STEPS, DT, dataclasses.replace(rule(0.01), **change))
+
+
+def test_a_signal_made_beforehand_cannot_dwell_until_steady():
+    with pytest.raises(InputError,
+                       match=r"^DwellRule\.tolerance = 0\.01: must be 0 for a signal made beforehand"):
+        stepped_sine(STEPS, DT, 1e-4, rule(0.01))
+
+
+def test_a_run_needs_a_judged_output():
+    with pytest.raises(InputError, match=r"^judged = \[\]: give at least one output row$"):
+        measure_stepped(advancer(sdof_system()), [0.0], STEPS, DT, 1e-4, rule(0.01), [])

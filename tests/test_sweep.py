@@ -2,6 +2,7 @@
 python-control, interrupt-and-resume, local processes and a dask LocalCluster."""
 
 import dataclasses
+import os
 
 import control
 import numpy as np
@@ -12,7 +13,7 @@ from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
 from harness.presets import (PAPER, QUICK, SweepSettings, apply_overrides,
                              load_toml, parse_assignment)
-from harness.results import assemble
+from harness.results import UFF58_ONE_POINT_NOTE, assemble
 from harness.sweep import cases, run_sweep
 from mgsp_core.interface import AXES
 
@@ -25,16 +26,18 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
 # ---------------------------------------------------------------- CLI and settings
 
 @pytest.mark.parametrize("argv,message", [
-    (["--inputs", "z,q"], "unknown input axis 'q'"),
-    (["--fills", "0,0.25,0.97"], "fill fraction 0.97 is outside 0-0.95"),
-    (["--fills", "-0.1"], "fill fraction -0.1 is outside 0-0.95"),
-    (["--f-end", "30000"], "above the Nyquist frequency 5000 Hz of the output interval"),
-    (["--output-interval", "2e-2"], "f_end = 60 Hz is above the Nyquist frequency 25 Hz"),
+    (["--inputs", "z,q"], "input axis = 'q': choose from x, y, z, rx, ry, rz"),
+    (["--fills", "0,0.25,0.97"], "fill fraction = 0.97: must lie in [0, 0.95]"),
+    (["--fills", "-0.1"], "fill fraction = -0.1: must lie in [0, 0.95]"),
+    (["--f-end", "30000"],
+     "f_end = 30000.0: must be below the Nyquist frequency 5000 Hz of the output interval"),
+    (["--output-interval", "2e-2"], "f_end = 60.0: must be below the Nyquist frequency 25 Hz"),
     (["--set", "bogus=1"], "unknown setting 'bogus'"),
     (["--grid", "fill_fraction=0.1,0.2"], "sweep fill fractions with 'fills'"),
     (["--set", "representative_cells=2.5"], "representative_cells = 2.5: must be int"),
-    (["--preset", "paper", "--frequencies", "10,30000"], "step frequency 30000 Hz is outside (0, 25000) Hz"),
-    (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be a finite number > 0 s"),
+    (["--preset", "paper", "--frequencies", "10,30000"],
+     "step frequency = 30000.0: must be below the Nyquist frequency 25000 Hz"),
+    (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be > 0"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
     assert main(["sweep", "--out", str(tmp_path), *argv]) == 2
@@ -101,7 +104,9 @@ def cache(tmp_path_factory):
 def tiny_reference(tmp_path_factory, cache):
     """The two tiny cases, uninterrupted, in this process."""
     out = tmp_path_factory.mktemp("tiny-a")
-    return assemble(run_sweep(TINY, out, cache_dir=cache, progress=False), TINY)
+    results = run_sweep(TINY, out, cache_dir=cache, progress=False)
+    assert {r["host"] for r in results.values()} == {os.getpid()}, "the reference runs in this process"
+    return assemble(results, TINY)
 
 
 @pytest.mark.fmu
@@ -174,17 +179,22 @@ def test_interrupted_and_resumed_sweep_equals_uninterrupted(tmp_path, cache, tin
 
 @pytest.mark.fmu
 def test_local_processes_and_local_cluster_equal_in_process_run(tmp_path, cache, tiny_reference):
-    from dask.distributed import LocalCluster
+    """The cases run in local worker processes and on a dask LocalCluster's workers (not in
+    this process), and their results equal the in-process run's bit for bit."""
+    from dask.distributed import Client, LocalCluster
 
     two = dataclasses.replace(TINY, jobs=2)
-    ds_pool = assemble(run_sweep(two, tmp_path / "pool", cache_dir=cache, progress=False), two)
-    _assert_same(ds_pool, tiny_reference)
+    pool = run_sweep(two, tmp_path / "pool", cache_dir=cache, progress=False)
+    assert os.getpid() not in {r["host"] for r in pool.values()}, "jobs = 2 runs in worker processes"
+    _assert_same(assemble(pool, two), tiny_reference)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            workers = set(client.run(os.getpid).values())
         res = run_sweep(TINY, tmp_path / "dask", scheduler=cluster.scheduler_address, cache_dir=cache,
                         progress=False)
-    ds_dask = assemble(res, TINY)
-    _assert_same(ds_dask, tiny_reference)
-    assert len({int(r["host"]) for r in res.values()}) >= 1
+    assert {r["host"] for r in res.values()} <= workers, "the cases run on the cluster's workers"
+    assert os.getpid() not in workers
+    _assert_same(assemble(res, TINY), tiny_reference)
 
 
 def _assert_same(a, b):
@@ -240,19 +250,17 @@ def test_stepping_master_equals_fmpy_simulate(cache):
     fmpy.simulate_fmu does: with a fixed dwell its record equals simulate_fmu's run of the
     same signal to round-off (simulate_fmu interpolates its input table at each
     communication point, which moves the samples by an ulp; the stepper sets them)."""
-    from harness.excitation import stepped_sine
     from harness.master import FmuMaster, base_motion_input, ensure_fmu
-    from harness.stepped import DwellRule, measure_stepped
+    from harness.stepped import DwellRule, measure_stepped, stepped_sine
 
     h, freqs, amp = 2e-5, np.array([20.0, 45.0]), 1e-4
     outputs = ["payload_z", "payload_x", "base_fz"]
     params = {"fill_fraction": 0.0, "structural_damping_ratio": 0.02}
     with FmuMaster(ensure_fmu(cache)) as m:
         advance, y0 = m.stepper(["base_z", "base_vz", "base_az"], outputs, h, params)
-        rule = DwellRule(np.array([4, 6]), np.array([3, 5]), 0.0, 1.0, 0.03, 2)
+        rule = DwellRule(np.array([4, 6]), np.array([3, 5]), 0.03, 2)
         rec = measure_stepped(advance, y0, freqs, h, amp, rule, [0])
-        open_loop = stepped_sine(freqs, h, amp, settle_cycles=[4, 6], measure_cycles=[3, 5],
-                                 ramp_cycles=2, transition_s=0.03)
+        open_loop = stepped_sine(freqs, h, amp, rule)
         for name in ("time", "displacement", "velocity", "acceleration"):
             np.testing.assert_array_equal(getattr(rec.excitation, name),
                                           getattr(open_loop.excitation, name), err_msg=name)
@@ -265,3 +273,20 @@ def test_stepping_master_equals_fmpy_simulate(cache):
         scale = amp if name.startswith("payload") else np.abs(ref.outputs[name]).max()
         np.testing.assert_allclose(rec.outputs[k], ref.outputs[name][:n], rtol=0, atol=1e-10 * scale,
                                    err_msg=name)
+
+
+@pytest.mark.fmu
+def test_cli_stepped_sweep_of_one_frequency_ends_with_summary_and_figures(tmp_path, cache, capsys):
+    """One step frequency: the case, NetCDF, CSV, the printed summary and the figures; no UFF58
+    (pyuff cannot write a one-point abscissa), and summary.md says so."""
+    argv = ["sweep", "--preset", "paper", "--fills", "0", "--inputs", "rz", "--frequencies", "28",
+            "--tolerance", "0", "--cache", str(cache), "--out", str(tmp_path), "--no-progress"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "| θZ/θZ (14) | " in out and " @ 28 Hz |" in out, out
+    assert len(list((tmp_path / "cases").glob("*.npz"))) == 1
+    assert (tmp_path / "transmissibility.nc").is_file() and (tmp_path / "transmissibility.csv").is_file()
+    assert UFF58_ONE_POINT_NOTE in (tmp_path / "summary.md").read_text()
+    assert not (tmp_path / "uff58").exists()
+    assert sorted(p.name for p in (tmp_path / "figures").glob("*.png")) == [
+        "fig12_rx_over_rz.png", "fig13_ry_over_rz.png", "fig14_rz_over_rz.png"]
