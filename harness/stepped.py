@@ -179,9 +179,9 @@ def stepped_sine(frequencies, dt, amplitude, rule: DwellRule, amplitude_kind="di
     """The fixed-dwell stepped sine (`rule` with a tolerance of 0), made before any system runs.
 
     Each step settles for ``rule.settle_cycles[k]`` cycles and is measured in one window of
-    ``rule.measure_cycles[k]`` cycles; the record ends with the last window. A window
-    generally holds a non-integer number of samples per cycle, so estimate the fundamental
-    by a least-squares fit at the known frequency (:func:`harness.frf.stepped_sine_frf`).
+    ``rule.measure_cycles[k]`` cycles; the record ends with the last window. A window's
+    samples generally span a non-integer number of cycles, so estimate the fundamental by a
+    least-squares fit at the known frequency (:func:`harness.frf.stepped_sine_frf`).
 
     Parameters
     ----------
@@ -350,8 +350,8 @@ def _checked(frequencies, dt, rule: DwellRule) -> np.ndarray:
     :class:`~mgsp_core.validation.InputError` naming the field)."""
     frequencies = np.atleast_1d(np.asarray(frequencies, dtype=float))
     check_positive("dt", dt)
-    if frequencies.ndim != 1:
-        fail("frequencies", frequencies.tolist(), "give one frequency per step (1-D)")
+    if frequencies.ndim != 1 or frequencies.size == 0:
+        fail("frequencies", frequencies.tolist(), "give one frequency per step (1-D, at least one)")
     for k, f in enumerate(frequencies.tolist()):
         check_positive(f"frequencies[{k}]", f)
         check_below_nyquist(f"frequencies[{k}]", f, dt)

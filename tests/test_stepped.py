@@ -235,7 +235,8 @@ def closed_loop(frequencies, dt, rule_):
     ([10.0, -1.0], DT, {}, r"^frequencies\[1\] = -1\.0: must be > 0$"),
     ([10.0, 6000.0], DT, {}, (r"^frequencies\[1\] = 6000\.0: must be below the Nyquist frequency "
                               r"1/\(2 dt\) = 5000 Hz of dt = 0\.0001 s$")),
-    ([[10.0, 20.0]], DT, {}, r"^frequencies = \[\[10\.0, 20\.0\]\]: give one frequency per step \(1-D\)$"),
+    ([[10.0, 20.0]], DT, {}, r"^frequencies = \[\[10\.0, 20\.0\]\]: give one frequency per step \(1-D, "),
+    ([], DT, {}, r"^frequencies = \[\]: give one frequency per step \(1-D, at least one\)$"),
     ([10.0, 20.0], -1e-4, {}, r"^dt = -0\.0001: must be > 0$"),
     ([10.0, 20.0], DT, dict(measure_cycles=np.array([3])),
      r"^DwellRule\.measure_cycles = array\(\[3\]\): give one integer per step \(2\)$"),
