@@ -274,7 +274,9 @@ def write_uff58(ds, out_dir) -> list[Path]:
 
     Reference node 1 = base centre, response node 2 = payload CM; directions 1-6 =
     +X, +Y, +Z, +RX, +RY, +RZ; function type 4 (FRF; pyuff does not write type 5,
-    transmissibility, so ID line 1 says what it is), complex double. pyuff cannot write a
+    transmissibility, so ID line 1 says what it is), complex double. An evenly spaced
+    frequency axis (a swept sine's bins) is written as start and increment, an uneven one (a
+    stepped sine's steps) point by point (6 significant digits). pyuff cannot write a
     one-point abscissa (it takes the increment from the first two points): with one
     frequency no file is written (:data:`UFF58_ONE_POINT_NOTE`).
 
@@ -290,6 +292,7 @@ def write_uff58(ds, out_dir) -> list[Path]:
         return []
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    even = bool(np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0))
     grid = [d for d in ds["H"].dims if d not in ("fill", "input", "output", "frequency")]
     paths = []
     points = [dict(zip(grid, combo)) for combo in np.ndindex(*[ds.sizes[g] for g in grid])] or [{}]
@@ -309,7 +312,7 @@ def write_uff58(ds, out_dir) -> list[Path]:
                         ref_dir=AXES.index(i) + 1, data=h.astype(complex), x=f,
                         id1=f"MGSP transmissibility {o}/{i}", id2=f"fill fraction {float(fill):g}",
                         id3=ds.attrs.get("estimator", "")[:80], id4=ds.attrs.get("excitation", "")[:80],
-                        id5="payload CM / base centre", abscissa_spacing=1, abscissa_spec_data_type=18,
+                        id5="payload CM / base centre", abscissa_spacing=int(even), abscissa_spec_data_type=18,
                         ordinate_spec_data_type=8, orddenom_spec_data_type=8, ord_data_type=6,
                         num_pts=f.size, abscissa_min=float(f[0]),
                         abscissa_inc=float(f[1] - f[0]),

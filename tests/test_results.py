@@ -11,6 +11,7 @@ from harness.presets import SweepSettings
 from harness.results import (LABEL, PAPER_FIGURE, PAPER_PAIRS, PAPER_PEAKS, UFF58_ONE_POINT_NOTE, assemble,
                              peak_amplification, read_netcdf, summary_table, write_all)
 from harness.sweep import cases
+from mgsp_core.interface import AXES
 
 F = np.linspace(5.0, 300.0, 600)
 
@@ -80,6 +81,24 @@ def test_csv_and_uff58(ds, tmp_path):
                                rtol=1e-9)
     np.testing.assert_allclose(s["x"], F, rtol=1e-5)  # UFF58 writes the abscissa increment in 6 digits
     assert UFF58_ONE_POINT_NOTE not in paths["table"].read_text()
+
+
+def test_uff58_keeps_uneven_step_frequencies(tmp_path):
+    """A stepped sine's steps are unevenly spaced: each frequency is written, not start + k step."""
+    import pyuff
+    import xarray as xr
+
+    from harness.results import write_uff58
+
+    f = np.array([5.0, 10.0, 25.0, 25.5, 300.0])
+    h = (np.arange(f.size) + 1.0) * (1 + 0.5j)
+    H = np.broadcast_to(h, (1, 1, 6, f.size)).astype(complex)
+    ds = xr.Dataset({"H": (("fill", "input", "output", "frequency"), H)},
+                    coords={"fill": [0.25], "input": ["z"], "output": list(AXES), "frequency": f})
+    (path,) = write_uff58(ds, tmp_path)
+    s = pyuff.UFF(str(path)).read_sets(0)
+    np.testing.assert_allclose(s["x"], f, rtol=1e-6)
+    np.testing.assert_allclose(s["data"], h, rtol=1e-9)
 
 
 def test_one_frequency_writes_everything_but_uff58(tmp_path):
