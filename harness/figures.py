@@ -112,8 +112,8 @@ def paper_figures(ds, out_dir: str | Path) -> list[Path]:
     inputs = set(str(i) for i in ds["input"].values)
     note = ds.attrs.get("excitation", "")
     zero = "no particles"
-    if note.startswith("stepped"):  # the steps do not settle the barely damped modes
-        zero = "no particles (not settled; exact: mgsp linear-frf)"
+    if "exact" in ds and 0.0 in ds["fill"].values and bool(ds["exact"].sel(fill=0.0).all()):
+        zero = "no particles (exact: linear model)"
     paths = []
     for i, o in PAPER_PAIRS:
         if i in inputs:

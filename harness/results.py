@@ -69,6 +69,7 @@ def assemble(results: dict, settings: SweepSettings):
     stepped = "step_settled" in first
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
                 (("step_uncertainty", "step_drift", "step_settled", "step_dwell_s") if stepped else ())}
+    exact = np.zeros(shape_case, dtype=bool)
     for case, r in results.items():
         if not np.array_equal(np.asarray(r["frequency"]), freq):
             raise ValueError(f"case {case.name()} has another frequency grid")
@@ -80,6 +81,7 @@ def assemble(results: dict, settings: SweepSettings):
             per_case[k][idx] = r[k]
         for k in per_step:
             per_step[k][idx] = r[k]
+        exact[idx] = r.get("exact", False)
     dims_case = grid_names + ["fill", "input"]
     dims = dims_case + ["output", "frequency"]
     coords = {g: list(settings.grid[g]) for g in grid_names}
@@ -89,7 +91,9 @@ def assemble(results: dict, settings: SweepSettings):
         {"H": (dims, H, {"long_name": "transmissibility, payload CM displacement / base displacement",
                          "units": "m/m, rad/rad (m/rad or rad/m across kinds)"}),
          "coherence": (dims, coh, {"long_name": "ordinary coherence", "units": "1"}),
-         **{k: (dims_case, v, {"units": "J" if k.endswith("_j") else "s"}) for k, v in per_case.items()}},
+         **{k: (dims_case, v, {"units": "J" if k.endswith("_j") else "s"}) for k, v in per_case.items()},
+         "exact": (dims_case, exact, {"long_name": "computed exactly from the linear model (no particles, "
+                                                   "steady state: python-control), not simulated"})},
         coords=coords)
     if stepped:
         dims_step = dims_case + ["frequency"]
@@ -199,10 +203,10 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
                 rows.append(f"At {100 * f:g} % fill {int((~s).sum())} of {s.size} steps (inputs x steps) did "
                             f"not settle within the longest dwell; `step_settled`, `step_uncertainty` and "
                             f"`step_drift` in transmissibility.nc say which and by how much.")
-    if 0.0 in fills and ds.attrs.get("excitation", "").startswith("stepped"):
-        rows.append("The 0 % column is not a steady state: the barely damped suspension modes "
-                    "(zeta = 1/600, decay time about 3 s) do not settle within a step's longest dwell; "
-                    "`mgsp linear-frf` gives the exact zero-fill transmissibility (peak about 300).")
+    if 0.0 in fills and "exact" in ds and bool(ds["exact"].sel(sel).sel(fill=0.0).all()):
+        rows.append("The 0 % column is exact, not simulated: without particles the steady state is "
+                    "the linear model's (python-control, as `mgsp linear-frf`), here at the step "
+                    "frequencies; between them its peak reaches about 1/(2 zeta) = 300.")
     return "\n".join(rows)
 
 

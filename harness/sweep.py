@@ -76,8 +76,16 @@ def cases(settings: SweepSettings) -> list[Case]:
 
 
 def case_path(out_dir: str | Path, settings: SweepSettings, case: Case) -> Path:
-    """Where a case's result is stored."""
-    return Path(out_dir) / "cases" / f"{case.name()}_{settings.digest()}.npz"
+    """Where a case's result is stored (an exact case, :func:`is_exact`, under its own name)."""
+    tag = "_exact" if is_exact(case, settings) else ""
+    return Path(out_dir) / "cases" / f"{case.name()}{tag}_{settings.digest()}.npz"
+
+
+def is_exact(case: Case, settings: SweepSettings) -> bool:
+    """Whether the linear model answers a case exactly: no particles and a steady-state
+    (stepped sine) transmissibility, which is python-control's frequency response; such a
+    case is computed, not simulated."""
+    return case.fill == 0.0 and settings.excitation == "stepped"
 
 
 # ---------------------------------------------------------------- one case (worker side)
@@ -125,16 +133,18 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
         :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s].
     """
-    master = _master(cache_dir, fmu_path)
     t0 = time.perf_counter()
-    run = _run_swept if settings.excitation == "swept" else _run_stepped
-    m = run(case, settings, master)
+    if is_exact(case, settings):
+        m = _run_linear(case, settings)
+    else:
+        run = _run_swept if settings.excitation == "swept" else _run_stepped
+        m = run(case, settings, _master(cache_dir, fmu_path))
     return {
         "frequency": m.frequency, "H": m.H, "coherence": m.coherence,
         "dissipated_energy_j": float(m.outputs["particle_dissipated_energy"][-1]),
         "max_kinetic_energy_j": float(np.max(m.outputs["particle_kinetic_energy"])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
-        "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), **m.per_step,
+        "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact, **m.per_step,
     }
 
 
@@ -153,6 +163,8 @@ class _Measured:
         Of the Welch estimate (0 for a stepped sine).
     per_step : dict of str -> ndarray, shape (n_f,)
         The stepped sine's ``step_*`` results (empty for a swept sine).
+    exact : bool
+        Computed from the linear model rather than simulated (:func:`is_exact`).
     """
 
     frequency: np.ndarray
@@ -163,6 +175,7 @@ class _Measured:
     nperseg: int = 0
     nfft: int = 0
     per_step: dict = field(default_factory=dict)
+    exact: bool = False
 
 
 def _run_swept(case: Case, s: SweepSettings, master) -> _Measured:
@@ -212,6 +225,25 @@ def _run_stepped(case: Case, s: SweepSettings, master) -> _Measured:
         "step_settled": steps.settled, "step_dwell_s": steps.dwell_s})
 
 
+def _run_linear(case: Case, s: SweepSettings) -> _Measured:
+    """The exact steady-state transmissibility at the step frequencies, from python-control's
+    model of the case's design (its parameters and design file applied): no FMU, no particles."""
+    from harness.presets import fmu_design
+    from mgsp_core.structure.linear import transmissibility
+    from mgsp_core.structure.modal import reduced_model
+
+    f = np.asarray(s.frequencies_hz, dtype=float)
+    design = fmu_design(case.parameters(s))
+    H = transmissibility(reduced_model(design), f)[:, AXES.index(case.input), :]
+    zero = np.zeros(1)
+    n = f.size
+    return _Measured(f, H, np.full(H.shape, np.nan),
+                     {"particle_dissipated_energy": zero, "particle_kinetic_energy": zero}, 0.0,
+                     per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
+                               "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n)},
+                     exact=True)
+
+
 def _run_case_job(case, settings, cache_dir, fmu_path=None):
     """Worker entry point (top level, so it pickles): (case, result)."""
     return case, run_case(case, settings, cache_dir, fmu_path)
@@ -241,6 +273,7 @@ def load_case(path: Path) -> dict:
         out[k] = float(out[k])
     for k in ("nperseg", "nfft", "host"):
         out[k] = int(out[k])
+    out["exact"] = bool(out.get("exact", False))
     return out
 
 
@@ -294,7 +327,8 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
             todo.append(c)
     todo.sort(key=lambda c: -_cost(c))
     if todo:
-        fmu = ensure_fmu(cache_dir)  # built once, here: every worker runs this same file
+        # built once, here: every worker runs this same file (exact cases need none)
+        fmu = str(ensure_fmu(cache_dir)) if any(not is_exact(c, settings) for c in todo) else None
         bar = tqdm(total=len(all_cases), initial=len(all_cases) - len(todo), unit="case",
                    desc=f"mgsp sweep ({settings.preset})", disable=not progress, smoothing=0.0)
 
@@ -308,12 +342,12 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
 
         try:
             if scheduler is not None:
-                _run_dask(todo, settings, cache_dir, str(fmu), scheduler, done)
+                _run_dask(todo, settings, cache_dir, fmu, scheduler, done)
             elif settings.jobs == 1 or len(todo) == 1:
                 for c in todo:
-                    done(*_run_case_job(c, settings, cache_dir, str(fmu)))
+                    done(*_run_case_job(c, settings, cache_dir, fmu))
             else:
-                _run_local(todo, settings, cache_dir, str(fmu), done)
+                _run_local(todo, settings, cache_dir, fmu, done)
         finally:
             bar.close()
     return {c: results[c] for c in all_cases}

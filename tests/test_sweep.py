@@ -1,6 +1,7 @@
 """The sweep harness: CLI validation, presets and overrides, the zero-fill sweep against
 python-control, interrupt-and-resume, local processes and a dask LocalCluster."""
 
+import csv
 import dataclasses
 import os
 
@@ -13,7 +14,7 @@ from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
 from harness.presets import (PAPER, QUICK, SweepSettings, apply_overrides,
                              load_toml, parse_assignment)
-from harness.results import UFF58_ONE_POINT_NOTE, assemble
+from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.sweep import cases, run_sweep
 from mgsp_core.interface import AXES
 
@@ -219,7 +220,10 @@ def test_stepped_zero_fill_equals_linear_steady_state(tmp_path, cache, design):
     model's steady-state transmissibility (amplitude within 0.5 %, phase within 0.5 deg)
     below, at and above the suspension modes (zeta = 0.05). The least settle (0.1 s) is
     the decay time 1/(zeta w) at 30 Hz: the dwell rule (tolerance 0.2 %) decides how long
-    each step takes."""
+    each step takes. (A sweep answers zero fill exactly instead: the simulated path is driven
+    here directly, to test the stepped sine through the FMU.)"""
+    from harness.master import FmuMaster, ensure_fmu
+    from harness.sweep import Case, _run_stepped
     from mgsp_core.structure.linear import transmissibility
     from mgsp_core.structure.modal import reduced_model
 
@@ -228,20 +232,41 @@ def test_stepped_zero_fill_equals_linear_steady_state(tmp_path, cache, design):
                       settle_tolerance=0.002, output_interval_s=2e-5, amplitude_m=1e-4,
                       amplitude_rad=1e-3, parameters={"structural_damping_ratio": 0.05},
                       jobs=1).validated()
-    ds = assemble(run_sweep(s, tmp_path, cache_dir=cache, progress=False), s)
-    np.testing.assert_array_equal(ds["frequency"].values, s.frequencies_hz)
-    assert np.isnan(ds["coherence"].values).all(), "no coherence for a stepped sine"
-    assert ds["step_settled"].values.all(), "every step settles at zeta = 0.05"
     rm = reduced_model(dataclasses.replace(
         design, structure=dataclasses.replace(design.structure, damping_ratio=0.05)))
     ref = transmissibility(rm, np.asarray(s.frequencies_hz))
+    with FmuMaster(ensure_fmu(cache)) as master:
+        for axis in s.inputs:
+            m = _run_stepped(Case(axis, 0.0), s, master)
+            np.testing.assert_array_equal(m.frequency, s.frequencies_hz)
+            assert m.per_step["step_settled"].all(), "every step settles at zeta = 0.05"
+            assert not m.exact
+            h = m.H[AXES.index(axis)]
+            r = ref[AXES.index(axis), AXES.index(axis)]
+            np.testing.assert_allclose(np.abs(h / r), 1.0, atol=5e-3, err_msg=f"|{axis}/{axis}|")
+            np.testing.assert_allclose(np.degrees(np.angle(h / r)), 0.0, atol=0.5,
+                                       err_msg=f"phase {axis}/{axis} [deg]")
+
+
+def test_stepped_sweep_zero_fill_is_the_linear_frf(tmp_path, capsys):
+    """The main job's zero-fill column is computed, not simulated: it equals `mgsp linear-frf`
+    at the step frequencies (to the CSV's 9 digits), is marked exact, and needs no FMU."""
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rx"), excitation="stepped",
+                      frequencies_hz=(5.0, 30.0, 30.5, 300.0), jobs=1).validated()
+    ds = assemble(run_sweep(s, tmp_path / "sweep", cache_dir=tmp_path / "no-fmu", progress=False), s)
+    assert bool(ds["exact"].all()) and not (tmp_path / "no-fmu").exists()
+    assert float(ds["simulated_s"].max()) == 0.0
     for axis in s.inputs:
-        h = ds["H"].sel(fill=0.0, input=axis, output=axis).values
-        r = ref[AXES.index(axis), AXES.index(axis)]
-        np.testing.assert_allclose(np.abs(h / r), 1.0, atol=5e-3, err_msg=f"|{axis}/{axis}|")
-        np.testing.assert_allclose(np.degrees(np.angle(h / r)), 0.0, atol=0.5,
-                                   err_msg=f"phase {axis}/{axis} [deg]")
-    assert "stepped sine, 3 steps 10-90 Hz" in ds.attrs["excitation"]
+        assert main(["linear-frf", "--input", axis, "--fmin", "5", "--fmax", "300", "--points", "2",
+                     "--out", str(tmp_path)]) == 0
+        h = ds["H"].sel(fill=0.0, input=axis).values
+        with open(tmp_path / f"linear_frf_{axis}.csv") as fh:
+            rows = list(csv.DictReader(fh))
+        for row in rows:  # the CLI's two points are 5 and 300 Hz, the first and last steps
+            k = list(s.frequencies_hz).index(round(float(row["freq_hz"]), 6))
+            for o in AXES:
+                assert float(row[f"{o}_mag"]) == pytest.approx(abs(h[AXES.index(o), k]), rel=1e-8)
+    assert "The 0 % column is exact" in summary_table(ds)
 
 
 @pytest.mark.fmu
