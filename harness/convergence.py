@@ -1,10 +1,11 @@
 """Convergence study of a sweep preset: each fidelity setting changed on its own.
 
 Starting from a preset (normally ``paper``), :data:`VARIANTS` change one setting each:
-the representative cells doubled, the DEM time step halved, the particle modulus halved
-and doubled, the duration doubled (a swept sine's sweep; a stepped sine's longest dwell,
-with its settle tolerance halved so that the steps do dwell longer). Every variant is a full :func:`harness.sweep.run_sweep`
-of the same fills and inputs in its own results directory (``out/<variant>/``, resumable
+the representative cells doubled, the DEM time step halved, the particle modulus halved,
+doubled and raised a decade (a slow dependence on the softened modulus hides inside a factor
+of two), the duration doubled (a swept sine's sweep; a stepped sine's longest dwell, with its
+settle tolerance halved so that the steps do dwell longer). Every variant is a full
+:func:`harness.sweep.run_sweep` of the same fills and inputs in its own results directory (``out/<variant>/``, resumable
 like any sweep). The measure is the peak amplification (largest ``|H|`` in the band) of
 each direct pair (payload axis = input axis), compared with the base run:
 ``peak_variant / peak_base - 1``. Cross-axis pairs are not judged: in the symmetric,
@@ -37,6 +38,7 @@ VARIANTS = {
     "dem_dt_half": "DEM time step halved",
     "modulus_half": "particle Young's modulus halved",
     "modulus_x2": "particle Young's modulus doubled",
+    "modulus_x10": "particle Young's modulus raised a decade",
     "duration_x2": "duration doubled (swept: the sweep, tail unchanged; stepped: the longest dwell, "
                    "with the settle tolerance halved)",
     "seed_plus_1": "another packing seed (the run-to-run spread, not a fidelity change)",
@@ -76,6 +78,7 @@ def variant_settings(base: SweepSettings) -> dict:
     # an explicitly set DEM step is kept; an automatic one follows the modulus
     out["modulus_half"] = apply_overrides(base, {"particle_youngs_modulus": 0.5 * modulus})
     out["modulus_x2"] = apply_overrides(base, {"particle_youngs_modulus": 2.0 * modulus})
+    out["modulus_x10"] = apply_overrides(base, {"particle_youngs_modulus": 10.0 * modulus})
     if base.excitation == "swept":
         out["duration_x2"] = apply_overrides(base, {"sweep_duration_s": 2.0 * base.sweep_duration_s})
     else:

@@ -36,6 +36,7 @@ def test_each_variant_changes_one_setting(base):
         "dem_dt_half": {"parameters": {**base.parameters, "dem_time_step": 0.5 * dt}},
         "modulus_half": {"parameters": {**base.parameters, "particle_youngs_modulus": 0.5 * modulus}},
         "modulus_x2": {"parameters": {**base.parameters, "particle_youngs_modulus": 2 * modulus}},
+        "modulus_x10": {"parameters": {**base.parameters, "particle_youngs_modulus": 10 * modulus}},
         "duration_x2": duration,
         "seed_plus_1": {"parameters": {**base.parameters, "seed": 1}},
     }
