@@ -148,7 +148,8 @@ class FmuMaster:
         return self._instance
 
     def run(self, input_signal: np.ndarray, outputs: list[str], output_interval: float,
-            parameters: dict | None = None, stop_time: float | None = None) -> RunRecord:
+            parameters: dict | None = None, stop_time: float | None = None,
+            step_finished=None) -> RunRecord:
         """Simulate from 0 to `stop_time` with the given base motion and parameters.
 
         Parameters
@@ -164,6 +165,8 @@ class FmuMaster:
             FMU parameter start values (``fill_fraction``, ``seed``, ...).
         stop_time : float, optional
             End time [s]; default the input's last sample time.
+        step_finished : callable(float, recorder) -> bool, optional
+            fmpy's callback after every communication step (progress; False stops the run).
 
         Returns
         -------
@@ -180,7 +183,7 @@ class FmuMaster:
         res = simulate_fmu(self.unzip_dir, model_description=self.model_description,
                            fmu_instance=instance, start_time=0.0, stop_time=t_stop,
                            output_interval=output_interval, input=input_signal, output=list(outputs),
-                           start_values=start)
+                           start_values=start, step_finished=step_finished)
         self.runs += 1
         wall = _time.perf_counter() - t0
         return RunRecord(np.array(res["time"]), {n: np.array(res[n]) for n in outputs}, wall)

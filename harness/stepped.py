@@ -211,7 +211,7 @@ def stepped_sine(frequencies, dt, amplitude, rule: DwellRule, amplitude_kind="di
 
 
 def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: DwellRule, judged,
-                    amplitude_kind="displacement") -> SteppedRecord:
+                    amplitude_kind="displacement", progress=None) -> SteppedRecord:
     """Run a stepped sine on `advance`, each step dwelling as `rule` says.
 
     Parameters
@@ -232,6 +232,8 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     judged : sequence of int
         Output rows whose transmissibility decides when a step is settled.
     amplitude_kind : {'displacement', 'acceleration'}
+    progress : callable(int, int, float), optional
+        Called after each step with the steps done, their number and the time simulated [s].
 
     Returns
     -------
@@ -254,7 +256,7 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         return py / px
 
     frequencies, blocks, steps = _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule,
-                                               run, window_h)
+                                               run, window_h, progress)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
     return SteppedRecord(excitation, y, frequencies, **steps)
@@ -263,7 +265,8 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
 # ------------------------------------------------------------------------ internals
 
 
-def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, run=None, window_h=None):
+def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, run=None, window_h=None,
+                  progress=None):
     """The one sequencing of a stepped sine's blocks: per step the glide to it (after the
     first), the settle dwell and the measure windows (:func:`_measure_windows`).
 
@@ -276,6 +279,8 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     window_h : callable(Excitation, float) -> ndarray, optional
         The judged transmissibilities of the measure window just run at a frequency [Hz];
         needed with a tolerance > 0.
+    progress : callable(int, int, float), optional
+        As in :func:`measure_stepped`.
 
     Returns
     -------
@@ -313,6 +318,8 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         steps["windows"][k] = len(starts)
         steps["measure_slices"][k] = starts[first], sine.n_samples
         steps["dwell_s"][k] = sine.time - t_step
+        if progress is not None:
+            progress(k + 1, n_steps, sine.time)
     return frequencies, blocks, steps
 
 

@@ -18,6 +18,7 @@ settings is never reused.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
 import re
@@ -108,7 +109,7 @@ def _master(cache_dir, fmu_path=None):
     return m
 
 
-def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None) -> dict:
+def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None, progress=None) -> dict:
     """Simulate one case and estimate its transmissibilities.
 
     Parameters
@@ -121,6 +122,9 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
     fmu_path : path, optional
         The FMU to use (the sweep passes the one it resolved, so that every case of a sweep
         runs the same FMU even if the sources change meanwhile); built when absent.
+    progress : callable(int, int, float), optional
+        Called as the case runs with its steps (a swept sine: percent) done, their number and
+        the time simulated [s].
 
     Returns
     -------
@@ -138,7 +142,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None)
         m = _run_linear(case, settings)
     else:
         run = _run_swept if settings.excitation == "swept" else _run_stepped
-        m = run(case, settings, _master(cache_dir, fmu_path))
+        m = run(case, settings, _master(cache_dir, fmu_path), progress)
     return {
         "frequency": m.frequency, "H": m.H, "coherence": m.coherence,
         "dissipated_energy_j": float(m.outputs["particle_dissipated_energy"][-1]),
@@ -178,7 +182,7 @@ class _Measured:
     exact: bool = False
 
 
-def _run_swept(case: Case, s: SweepSettings, master) -> _Measured:
+def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
     """The paper's linear swept sine through the FMU (one run of fmpy), H1 by `s.estimator`."""
     from harness.excitation import linear_sweep
     from harness.frf import transmissibility
@@ -188,7 +192,7 @@ def _run_swept(case: Case, s: SweepSettings, master) -> _Measured:
     ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, s.amplitude(case.input), t_ramp=s.ramp_s,
                       t_tail=s.tail_s)
     rec = master.run(base_motion_input(case.input, ex), RECORDED, h, case.parameters(s),
-                     stop_time=float(ex.time[-1]))
+                     stop_time=float(ex.time[-1]), step_finished=_percent(progress, float(ex.time[-1])))
     n = min(ex.time.size, rec.time.size)
     if n < ex.time.size - 1:
         raise RuntimeError(f"case {case.name()}: the FMU stopped at t = {rec.time[-1]:.6g} s of "
@@ -201,7 +205,23 @@ def _run_swept(case: Case, s: SweepSettings, master) -> _Measured:
                      float(rec.time[n - 1]), est.settings.nperseg, est.settings.nfft)
 
 
-def _run_stepped(case: Case, s: SweepSettings, master) -> _Measured:
+def _percent(progress, t_stop: float):
+    """fmpy's ``step_finished(time, recorder)`` calling ``progress(percent, 100, time)`` at
+    every whole percent of `t_stop` [s] (None without `progress`)."""
+    if progress is None:
+        return None
+    next_mark = [1]
+
+    def step_finished(t, recorder):
+        if 100.0 * t >= next_mark[0] * t_stop:
+            next_mark[0] = int(100.0 * t / t_stop) + 1
+            progress(min(next_mark[0] - 1, 100), 100, t)
+        return True
+
+    return step_finished
+
+
+def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
     """The stepped sine of `s.dwell_rule()` through the FMU, the master stepping it
     (:meth:`harness.master.FmuMaster.stepper`); the input's three payload axes judge when a
     step is steady."""
@@ -214,7 +234,7 @@ def _run_stepped(case: Case, s: SweepSettings, master) -> _Measured:
                                  case.parameters(s))
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     steps = measure_stepped(advance, y0, s.frequencies_hz, s.output_interval_s, s.amplitude(a),
-                            s.dwell_rule(), judged)
+                            s.dwell_rule(), judged, progress=progress)
     ex = steps.excitation
     outputs = dict(zip(RECORDED, steps.outputs))
     y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
@@ -244,9 +264,11 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                      exact=True)
 
 
-def _run_case_job(case, settings, cache_dir, fmu_path=None):
-    """Worker entry point (top level, so it pickles): (case, result)."""
-    return case, run_case(case, settings, cache_dir, fmu_path)
+def _run_case_job(case, settings, cache_dir, fmu_path=None, report=None):
+    """Worker entry point (top level, so it pickles): (case, result); ``report(name, done,
+    total, simulated_s)`` receives the case's progress."""
+    progress = None if report is None else functools.partial(report, case.name())
+    return case, run_case(case, settings, cache_dir, fmu_path, progress)
 
 
 # ---------------------------------------------------------------- storage
@@ -302,7 +324,8 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
     cache_dir : path, optional
         FMU cache (default :func:`mgsp_core.cache.root`).
     progress : bool
-        Show a tqdm progress bar with the time remaining.
+        Show a tqdm progress bar with the time remaining, and inside the running cases their
+        steps (a swept sine: percent) done, the time simulated and the time left (local runs).
     on_case_done : callable(case, result), optional
         Called after each case is stored (tests use it to interrupt a sweep).
 
@@ -332,10 +355,12 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
         bar = tqdm(total=len(all_cases), initial=len(all_cases) - len(todo), unit="case",
                    desc=f"mgsp sweep ({settings.preset})", disable=not progress, smoothing=0.0)
 
+        running = _CaseProgress(bar)
+
         def done(case, result):
             save_case(case_path(out_dir, settings, case), case, result)
             results[case] = result
-            bar.set_postfix_str(f"{case.name()} {result['wall_time_s']:.0f} s", refresh=False)
+            running.finished(case.name(), result["wall_time_s"])
             bar.update(1)
             if on_case_done is not None:
                 on_case_done(case, result)
@@ -345,24 +370,54 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
                 _run_dask(todo, settings, cache_dir, fmu, scheduler, done)
             elif settings.jobs == 1 or len(todo) == 1:
                 for c in todo:
-                    done(*_run_case_job(c, settings, cache_dir, fmu))
+                    done(*_run_case_job(c, settings, cache_dir, fmu, running.report))
             else:
-                _run_local(todo, settings, cache_dir, fmu, done)
+                _run_local(todo, settings, cache_dir, fmu, done, running)
         finally:
             bar.close()
     return {c: results[c] for c in all_cases}
 
 
-def _run_local(todo, settings, cache_dir, fmu, done):
+class _CaseProgress:
+    """The progress inside the running cases, shown as the bar's postfix: per case the steps
+    done of all, the time simulated and the time left at the rate so far."""
+
+    def __init__(self, bar):
+        self.bar = bar
+        self.started: dict = {}
+        self.text: dict = {}
+
+    def report(self, name: str, done: int, total: int, simulated_s: float) -> None:
+        now = time.perf_counter()
+        t0 = self.started.setdefault(name, now)
+        left = (now - t0) * (total - done) / done if done else float("nan")
+        self.text[name] = f"{name} {done}/{total}, {simulated_s:.1f} s simulated, ~{left:.0f} s left"
+        self.bar.set_postfix_str("; ".join(self.text.values()))
+
+    def finished(self, name: str, wall_s: float) -> None:
+        self.text.pop(name, None)
+        self.started.pop(name, None)
+        self.bar.set_postfix_str("; ".join(self.text.values()) or f"{name} {wall_s:.0f} s", refresh=False)
+
+
+def _run_local(todo, settings, cache_dir, fmu, done, running):
     import multiprocessing as mp
+    import queue
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = mp.get_context("spawn")  # a clean interpreter per worker (the FMU owns its GIL use)
-    with ProcessPoolExecutor(max_workers=min(settings.jobs, len(todo)), mp_context=ctx) as pool:
-        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu) for c in todo}
+    with ctx.Manager() as manager, ProcessPoolExecutor(max_workers=min(settings.jobs, len(todo)),
+                                                       mp_context=ctx) as pool:
+        reports = manager.Queue()
+        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, reports.put) for c in todo}
         try:
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                while True:
+                    try:
+                        running.report(*reports.get_nowait())
+                    except queue.Empty:
+                        break
                 for fut in finished:
                     done(*fut.result())
         except BaseException:

@@ -272,3 +272,16 @@ def test_a_signal_made_beforehand_cannot_dwell_until_steady():
 def test_a_run_needs_a_judged_output():
     with pytest.raises(InputError, match=r"^judged = \[\]: give at least one output row$"):
         measure_stepped(advancer(sdof_system()), [0.0], STEPS, DT, 1e-4, rule(0.01), [])
+
+
+def test_progress_reports_every_step_and_leaves_the_record_unchanged():
+    seen = []
+    system = sdof_system()
+    rec = measure_stepped(advancer(system), [0.0], STEPS, DT, 1e-4, rule(0.01), [0],
+                          progress=lambda done, total, t: seen.append((done, total, t)))
+    assert [s[:2] for s in seen] == [(k + 1, STEPS.size) for k in range(STEPS.size)]
+    times = np.array([s[2] for s in seen])
+    assert np.all(np.diff(times) > 0)
+    assert times[-1] == pytest.approx(rec.excitation.time[-1] + DT, abs=DT)
+    again = measure_stepped(advancer(system), [0.0], STEPS, DT, 1e-4, rule(0.01), [0])
+    assert np.array_equal(rec.outputs, again.outputs)
