@@ -233,7 +233,8 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         Output rows whose transmissibility decides when a step is settled.
     amplitude_kind : {'displacement', 'acceleration'}
     progress : callable(int, int, float), optional
-        Called after each step with the steps done, their number and the time simulated [s].
+        Called before the first step and after each step with the steps done, their number
+        and the time simulated [s].
 
     Returns
     -------
@@ -306,6 +307,8 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
             run(block)
         return block
 
+    if progress is not None:
+        progress(0, n_steps, 0.0)
     for k, f in enumerate(frequencies):
         if k:
             play(sine.glide(f, rule.transition_s))

@@ -211,6 +211,7 @@ def _percent(progress, t_stop: float):
     if progress is None:
         return None
     next_mark = [1]
+    progress(0, 100, 0.0)
 
     def step_finished(t, recorder):
         if 100.0 * t >= next_mark[0] * t_stop:
@@ -378,6 +379,11 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
     return {c: results[c] for c in all_cases}
 
 
+def _post(reports, *report) -> None:
+    """Put a worker's progress report on the sweep's queue (top level, so it pickles)."""
+    reports.put(report)
+
+
 class _CaseProgress:
     """The progress inside the running cases, shown as the bar's postfix: per case the steps
     done of all, the time simulated and the time left at the rate so far."""
@@ -409,7 +415,8 @@ def _run_local(todo, settings, cache_dir, fmu, done, running):
     with ctx.Manager() as manager, ProcessPoolExecutor(max_workers=min(settings.jobs, len(todo)),
                                                        mp_context=ctx) as pool:
         reports = manager.Queue()
-        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, reports.put) for c in todo}
+        post = functools.partial(_post, reports)
+        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, post) for c in todo}
         try:
             while pending:
                 finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)

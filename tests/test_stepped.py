@@ -279,7 +279,7 @@ def test_progress_reports_every_step_and_leaves_the_record_unchanged():
     system = sdof_system()
     rec = measure_stepped(advancer(system), [0.0], STEPS, DT, 1e-4, rule(0.01), [0],
                           progress=lambda done, total, t: seen.append((done, total, t)))
-    assert [s[:2] for s in seen] == [(k + 1, STEPS.size) for k in range(STEPS.size)]
+    assert [s[:2] for s in seen] == [(k, STEPS.size) for k in range(STEPS.size + 1)]
     times = np.array([s[2] for s in seen])
     assert np.all(np.diff(times) > 0)
     assert times[-1] == pytest.approx(rec.excitation.time[-1] + DT, abs=DT)
