@@ -168,10 +168,10 @@ def test_summary_table_beside_paper(ds, grid_point):
         assert shown(paper_93) == pytest.approx(p93, rel=DISPLAYED)
         assert shown(paper_change) == pytest.approx(100 * (p93 / p25 - 1), abs=0.5)
         assert paper_25.endswith("*") == ((i, o) == ("rz", "rz")), "θZ/θZ's paper value is without particles"
-    assert "not a steady state" not in text, "a swept sine's zero-fill column needs no warning"
-    stepped = ds.copy()
-    stepped.attrs["excitation"] = "stepped sine, 28 steps 5-300 Hz"
-    assert "The 0 % column is not a steady state" in summary_table(stepped)
+    assert "The 0 % column is exact" not in text, "a simulated zero-fill column is not called exact"
+    exact = ds.copy()
+    exact["exact"] = ds["exact"] | (ds["fill"] == 0.0)
+    assert "The 0 % column is exact" in summary_table(exact, grid_point)
 
 
 def test_summary_table_marks_unsettled_peaks(ds):
