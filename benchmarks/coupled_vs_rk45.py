@@ -37,9 +37,9 @@ FREQ_HZ = 60.0  # base z frequency [Hz] (set by --frequency)
 
 
 @njit(cache=True)
-def rhs(t, y, n, npart, cell_start, cell_pos, wall_n, weights, prm, p_ref, om2, c, phi, rig, part,
-        amp, w, planes, out):
+def rhs(t, y, n, npart, cell_start, geom, prm, p_ref, om2, c, phi, rig, part, amp, w, planes, out):
     """d/dt of y = [q (n), q' (n), x (npart, 3), v (npart, 3)]; base z = amp sin(w t)."""
+    cell_pos, weights = geom.cell_pos, geom.weights
     q = y[:n]
     qd = y[n:2 * n]
     x = y[2 * n:2 * n + 3 * npart].reshape(npart, 3)
@@ -57,7 +57,7 @@ def rhs(t, y, n, npart, cell_start, cell_pos, wall_n, weights, prm, p_ref, om2, 
     acc = np.zeros((npart, 3))
     wrench = np.zeros(6)
     for cc in range(cell_start.shape[0] - 1):
-        dk._cell_planes(cc, cell_pos, wall_n, prm, p_ref, u, planes)
+        dk._cell_planes(cc, geom, prm, p_ref, u, planes)
         f_cell = np.zeros(3)
         m_cell = np.zeros(3)
         for i in range(cell_start[cc], cell_start[cc + 1]):
@@ -138,11 +138,9 @@ def rk45(sim0_state, sim, duration, rtol):
     rm, bed = sim.rm, sim.bed
     n, npart = rm.n_modes, bed.n_particles
     y0 = np.concatenate([sim0_state["q"], sim0_state["qd"], sim0_state["bed_x"].ravel(), sim0_state["bed_v"].ravel()])
-    cell_start = bed.arrays[10]
-    cell_pos, wall_n, weights = bed.geom
-    planes = np.zeros((cell_pos.shape[0], 8, 4))
+    planes = np.zeros((bed.n_cells, 8, 4))
     out = np.zeros_like(y0)
-    args = (n, npart, cell_start, cell_pos, wall_n, weights, bed.prm, rm.ref_m, sim._om2, sim._c,
+    args = (n, npart, bed.arrays.cell_start, bed.geom, bed.prm, rm.ref_m, sim._om2, sim._c,
             sim._phi, sim._rig, sim._part, AMP_M, 2 * math.pi * FREQ_HZ, planes, out)
     rhs(0.0, y0, *args)  # compile
     t_eval = (np.arange(int(round(duration / SAMPLE_S))) + 1) * SAMPLE_S

@@ -31,15 +31,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mgsp_core.particles import bed as dem  # noqa: E402
 from mgsp_core.particles import kernels as dk  # noqa: E402
+from mgsp_core.particles.bed import damping_beta, patch_bed  # noqa: E402
 from mgsp_core.particles.cell_experiment import shake  # noqa: E402
 from mgsp_core.config import default_design  # noqa: E402
 
 AMP = 1e-3
 FREQ = 30.0
 PER_CELL = 60
-KEEP = None  # debugging: a list to collect the LIGGGHTS directory instead of deleting it
 
 
 def scenario_design():
@@ -52,7 +51,7 @@ def scenario_design():
 
 
 def run_ours(design, cells, steps, repeats):
-    bed = dem.patch_bed(design, cells, fill=0.5, per_cell=PER_CELL)
+    bed = patch_bed(design, cells, fill=0.5, per_cell=PER_CELL)
     bed.prime()
     state = bed.get_state()
     shake(bed, 2, AMP, FREQ, 10)  # compile / load the cache
@@ -60,15 +59,11 @@ def run_ours(design, cells, steps, repeats):
     half = steps // 2
     for _ in range(repeats):
         bed.set_state(state)
-        acc1, _, _, w1 = shake(bed, 2, AMP, FREQ, half)
-        d_half = acc1[1:].sum()
-        acc2 = acc1.copy()
-        t0 = time.perf_counter()
-        dk.shake_run(bed.arrays, bed.geom, bed.prm, np.zeros(3), 2, AMP, 2 * math.pi * FREQ,
-                     half * bed.dt, steps - half, 0, acc2, np.zeros(6), np.zeros((0, 10)), False)
-        w2 = time.perf_counter() - t0
+        acc, _, _, w1 = shake(bed, 2, AMP, FREQ, half)
+        d_half = acc[1:].sum()
+        acc, _, _, w2 = shake(bed, 2, AMP, FREQ, steps - half, t0_s=half * bed.dt, acc=acc)
         rates.append(bed.n_particles * steps / (w1 + w2))
-        powers.append((acc2[1:].sum() - d_half) / ((steps - half) * bed.dt))
+        powers.append((acc[1:].sum() - d_half) / ((steps - half) * bed.dt))
     bed.set_state(state)
     return bed, np.array(rates), np.array(powers)
 
@@ -157,7 +152,7 @@ def run_liggghts(bed, design, steps, exe):
         side = int(math.ceil(math.sqrt(bed.n_cells)))
         spacing = np.array([[px * (c % side), py * (c // side)] for c in range(bed.n_cells)])
         (tmp / "cells.stl").write_text(_stl(bed, spacing))
-        x = bed.arrays[0].copy()
+        x = bed.arrays.x.copy()
         for c in range(bed.n_cells):
             x[c * n:(c + 1) * n, 0:2] += spacing[c]
         lo = x.min(0) - 0.01
@@ -168,7 +163,7 @@ def run_liggghts(bed, design, steps, exe):
             f"LIGGGHTS data file\n\n{len(x)} atoms\n1 atom types\n\n"
             f"{lo[0]:.9e} {hi[0]:.9e} xlo xhi\n{lo[1]:.9e} {hi[1]:.9e} ylo yhi\n"
             f"{lo[2]:.9e} {hi[2]:.9e} zlo zhi\n\nAtoms\n\n" + "\n".join(rows) + "\n")
-        beta = dem.damping_beta(p.restitution)
+        beta = damping_beta(p.restitution)
         e_in = math.exp(beta * math.pi / math.sqrt(1 - beta * beta))
         half = steps // 2
         kw = dict(skin=0.1 * p.diameter_m, E=p.youngs_modulus_pa, nu=p.poisson_ratio, e=f"{e_in:.10f}",
@@ -197,10 +192,7 @@ def run_liggghts(bed, design, steps, exe):
         return dict(rate=len(x) * steps / loop, loop_s=loop, power=p_diss, limit=limit,
                     restitution_input=e_in, input_power=pin[-1, 1])
     finally:
-        if KEEP is None:
-            shutil.rmtree(tmp, ignore_errors=True)
-        else:
-            KEEP.append(tmp)
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def main(argv=None):

@@ -111,9 +111,10 @@ def particle_throughput(fmu: Path, fill: float, cells: int, repeats: int, n_step
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from mgsp_core.particles import kernels as dk
     from mgsp_core.config import default_design
+    from mgsp_core.particles import kernels as dk
     from mgsp_core.particles.bed import bed_from_design
+    from mgsp_core.particles.cell_experiment import shake
 
     md = read_model_description(fmu)
     d = extract(fmu)
@@ -148,15 +149,11 @@ def particle_throughput(fmu: Path, fill: float, cells: int, repeats: int, n_step
     s.terminate()
     s.freeInstance()
     bed.prm[dk.P_DT] = h / n_sub
-    acc, wrench, hist = np.zeros(4), np.zeros(6), np.zeros((0, 10))
-    p_ref = np.zeros(3)
-    bed.prime(p_ref)
-    dk.shake_run(bed.arrays, bed.geom, bed.prm, p_ref, 2, amp, w, 0.0, 10, 0, acc, wrench, hist, False)
+    bed.prime()
+    shake(bed, 2, amp, 30.0, 10)  # compile / load the cache
     for r in range(repeats):
-        t0 = time.perf_counter()
-        dk.shake_run(bed.arrays, bed.geom, bed.prm, p_ref, 2, amp, w, r * n_steps * h, n_steps * n_sub,
-                     0, acc, wrench, hist, False)
-        bare_rates.append(n_part * n_sub * n_steps / (time.perf_counter() - t0))
+        _, _, _, wall = shake(bed, 2, amp, 30.0, n_steps * n_sub, t0_s=r * n_steps * h)
+        bare_rates.append(n_part * n_sub * n_steps / wall)
     fm, bm = statistics.median(fmu_rates), statistics.median(bare_rates)
     return {"particles": n_part, "dem_substeps_per_step": n_sub,
             "fmu_particle_steps_per_s": stats(fmu_rates), "bare_particle_steps_per_s": stats(bare_rates),

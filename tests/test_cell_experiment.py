@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from mgsp_core.particles import bed as dem
 from mgsp_core.particles import kernels as dk
+from mgsp_core.particles.bed import bed_from_design, patch_bed
 from mgsp_core.particles import honeycomb
 from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment, shake
 from mgsp_core.config import Particles
@@ -33,7 +33,7 @@ def test_energy_ledger_closes(design, axis, rolling):
     assert abs(resid) <= 1e-3 * led["input_work_j"], f"ledger residual {resid / led['input_work_j']:.2e}"
     assert j["mean_dissipated_power_w"] > 0 and j["loss_factor"] > 0
     s = j["settings"]
-    assert s["particles"] == res.experiment.cells * dem.patch_bed(d, 1, 0.5).particles_per_cell
+    assert s["particles"] == res.experiment.cells * patch_bed(d, 1, 0.5).particles_per_cell
     assert set(s) == {"cell_size_m", "cell_height_m", "wall_thickness_m", "particle_diameter_m",
                       "particle_density_kg_m3", "youngs_modulus_pa", "poisson_ratio",
                       "restitution", "friction", "time_step_s", "particles"}
@@ -48,7 +48,7 @@ def test_zero_fill_has_no_particles_and_no_cost(design):
 
 @pytest.mark.parametrize("axis", [2, 0])
 def test_no_particle_leaves_its_cell_at_20_g(design, axis):
-    bed = dem.patch_bed(design, 1, 0.5, impact_speed_m_s=2.0)
+    bed = patch_bed(design, 1, 0.5, impact_speed_m_s=2.0)
     bed.prime()
     f = 100.0
     amp = 20 * 9.80665 / (2 * math.pi * f) ** 2
@@ -63,7 +63,7 @@ def test_no_particle_leaves_its_cell_at_20_g(design, axis):
 def test_same_seed_is_bitwise_identical_and_state_restores(design):
     # 32 cells at 90 % fill exceed the parallel threshold: the parallel path is checked
     def run():
-        bed = dem.patch_bed(design, 32, 0.9)
+        bed = patch_bed(design, 32, 0.9)
         assert bed.n_particles >= dk.PARALLEL_MIN_PARTICLES
         bed.prime()
         acc, _, _, _ = shake(bed, 2, 1e-3, 30.0, 600)
@@ -72,8 +72,8 @@ def test_same_seed_is_bitwise_identical_and_state_restores(design):
     b1, a1 = run()
     b2, a2 = run()
     assert np.array_equal(a1, a2)
-    for k in range(3):
-        assert np.array_equal(b1.arrays[k], b2.arrays[k])
+    for name in ("x", "v", "w"):
+        assert np.array_equal(getattr(b1.arrays, name), getattr(b2.arrays, name))
     # save, run on, restore, run on again: identical
     state = b1.get_state()
     out = np.zeros(6)
@@ -82,17 +82,17 @@ def test_same_seed_is_bitwise_identical_and_state_restores(design):
     ud = np.array([0, 0, 0.01, 1e-4, 0, 0.0])
     for _ in range(300):
         b1.step(np.array([0.01, 0.0, 0.0]), u, ud, out, acc)
-    x_end, out_end, acc_end = b1.arrays[0].copy(), out.copy(), acc.copy()
+    x_end, out_end, acc_end = b1.arrays.x.copy(), out.copy(), acc.copy()
     b1.set_state(state)
     acc = np.zeros(4)
     for _ in range(300):
         b1.step(np.array([0.01, 0.0, 0.0]), u, ud, out, acc)
-    assert np.array_equal(b1.arrays[0], x_end)
+    assert np.array_equal(b1.arrays.x, x_end)
     assert np.array_equal(out, out_end) and np.array_equal(acc, acc_end)
 
 
 def test_wrench_at_rest_is_the_particle_weight_and_moment_about_p_ref(design):
-    bed = dem.bed_from_design(design, fill=0.25)
+    bed = bed_from_design(design, fill=0.25)
     out = bed.prime(np.zeros(3))
     w_total = bed.represented_mass_kg * design.structure.gravity_m_s2
     # settled beds nearly in equilibrium: the walls carry the weight
@@ -106,11 +106,11 @@ def test_wrench_at_rest_is_the_particle_weight_and_moment_about_p_ref(design):
 
 
 def test_representative_bed_particle_load_matches_full_honeycomb(design):
-    bed = dem.bed_from_design(design, fill=0.5)
+    bed = bed_from_design(design, fill=0.5)
     layout = honeycomb.honeycomb_layout(design.top_platform, design.geometry)
     n = bed.particles_per_cell
     mp = bed.particle_mass_kg
-    x = bed.arrays[0]
+    x = bed.arrays.x
     rep_mass, rep_first, rep_inertia = 0.0, np.zeros(3), np.zeros((3, 3))
     for c in range(bed.n_cells):
         m, f1, i2 = honeycomb.load_moments(bed.cell_centres_m[c:c + 1], bed.weights[c:c + 1],
@@ -130,7 +130,7 @@ def test_bad_input_is_named(design):
     big = dataclasses.replace(design, particles=dataclasses.replace(design.particles,
                                                                     diameter_m=0.0095))
     with pytest.raises(InputError, match="particles.diameter_m"):
-        dem.patch_bed(big, 1, 0.5)
+        patch_bed(big, 1, 0.5)
     with pytest.raises(InputError, match="axis"):
         CellExperiment(fill_fraction=0.5, axis="y")
     with pytest.raises(InputError, match="frequency_hz"):

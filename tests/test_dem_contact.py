@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 from numba import njit
 
-from mgsp_core.particles import bed as dem
 from mgsp_core.particles import kernels as dk
+from mgsp_core.particles.bed import (choose_time_step, contact_parameters, damping_beta,
+                                     hertz_time, rebound_ratio)
 from mgsp_core.particles import honeycomb
 from mgsp_core.config import Particles
 from mgsp_core.validation import InputError
@@ -19,11 +20,11 @@ H = 0.010  # core height [m]
 
 def make_bed(pos, vel, particles, dt, g=0.0):
     """A single closed cell holding the given particles (cell frame), forces primed."""
-    prm = dem.contact_parameters(particles, APO, H, dt, g)
+    prm = contact_parameters(particles, APO, H, dt, g)
     bed = dk.allocate_bed(np.array([len(pos)]))
-    bed[0][:] = pos
-    bed[1][:] = vel
-    geom = (np.zeros((1, 3)), honeycomb.wall_normals(np.zeros(1)), np.ones(1))
+    bed.x[:] = pos
+    bed.v[:] = vel
+    geom = dk.Geom(np.zeros((1, 3)), honeycomb.wall_normals(np.zeros(1)), np.ones(1))
     out = np.zeros(6)
     dk.dem_prime(bed, geom, prm, np.zeros(3), np.zeros(6), np.zeros(6), out)
     return bed, geom, prm
@@ -32,8 +33,8 @@ def make_bed(pos, vel, particles, dt, g=0.0):
 @njit(cache=True)
 def _contacts(bed, prm, flags):
     """Mark the active contacts (pairs and walls) in flags (N, N+8); returns their count."""
-    x = bed[0]
-    planes = bed[16]
+    x = bed.x
+    planes = bed.planes
     n = x.shape[0]
     r = prm[dk.P_R]
     cnt = 0
@@ -59,7 +60,7 @@ def _contacts(bed, prm, flags):
 @njit(cache=True)
 def _run_counting(bed, geom, prm, nsteps, target):
     """Step until `target` contact onsets (or nsteps); returns (onsets, steps)."""
-    n = bed[0].shape[0]
+    n = bed.x.shape[0]
     old = np.zeros((n, n + 8), dtype=np.bool_)
     new = np.zeros((n, n + 8), dtype=np.bool_)
     z = np.zeros(6)
@@ -85,12 +86,12 @@ def collide(bed, geom, prm, max_steps=200000):
     z = np.zeros(6)
     out = np.zeros(6)
     acc = np.zeros(4)
-    flags = np.zeros((bed[0].shape[0], bed[0].shape[0] + 8), dtype=np.bool_)
+    flags = np.zeros((bed.x.shape[0], bed.x.shape[0] + 8), dtype=np.bool_)
     before = None
     steps = 0
     for _ in range(max_steps):
-        v0 = bed[1].copy()
-        w0 = bed[2].copy()
+        v0 = bed.v.copy()
+        w0 = bed.w.copy()
         dk.dem_step(bed, geom, prm, np.zeros(3), z, z, out, acc)
         c = _contacts(bed, prm, flags)
         if c and before is None:
@@ -98,7 +99,7 @@ def collide(bed, geom, prm, max_steps=200000):
         if c:
             steps += 1
         if before is not None and c == 0:
-            return before[0], before[1], bed[1].copy(), bed[2].copy(), steps
+            return before[0], before[1], bed.v.copy(), bed.w.copy(), steps
     raise AssertionError("no complete collision")
 
 
@@ -135,7 +136,7 @@ def test_contact_duration_is_hertz_time_for_elastic_impact():
     _, _, _, _, steps = collide(bed, geom, prm, max_steps=100000)
     m = prm[dk.P_M]
     ystar = p.youngs_modulus_pa / (2 * (1 - p.poisson_ratio ** 2))
-    t_h = dem.hertz_time(0.5 * m, 0.5 * r, ystar, 2 * v)
+    t_h = hertz_time(0.5 * m, 0.5 * r, ystar, 2 * v)
     assert steps * dt == pytest.approx(t_h, rel=0.02), f"contact time {steps * dt} vs Hertz {t_h}"
 
 

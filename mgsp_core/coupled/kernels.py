@@ -119,8 +119,9 @@ def advance(n_sub, dt, disc, disc_half, om2, c, phi_top, rigid_top, part, m_rigi
     q, qd : (n,) modal state, updated in place. wrench : (6,) particle wrench at the payload CM
         [N, N m], updated. ledger : (N_LEDGER,) [J], accumulated (power integrals by Simpson's
         rule over each sub-step).
-    bed, geom, prm, p_ref, dem_acc : the DEM's arrays (see dem_kernels); bed None: no particles
-        (numba then compiles the DEM out).
+    bed, geom, prm, p_ref, dem_acc : the DEM's arrays (see
+        :func:`mgsp_core.particles.kernels.dem_step`); bed None: no particles (numba then
+        compiles the DEM out).
     scratch : (6, >=6) and work : (4, >=n) work arrays.
     """
     xb, vb, ab = scratch[0], scratch[1], scratch[2]
@@ -252,7 +253,7 @@ def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench,
 @njit(cache=True)
 def contact_count(bed, prm):
     """Number of particle-particle and particle-wall contacts at the last DEM step."""
-    x, nb, nb_n, cell_start, planes = bed[0], bed[5], bed[6], bed[10], bed[16]
+    x, nb, nb_n, cell_start, planes = bed.x, bed.nb, bed.nb_n, bed.cell_start, bed.planes
     r = prm[P_R]
     n_c = 0
     for c in range(cell_start.shape[0] - 1):

@@ -79,7 +79,7 @@ class CoupledSimulator:
         # scratch
         self._work = np.zeros((11, max(6, n)))
         self._inp = np.zeros((3, 6))
-        self.out = np.zeros(24)  # outputs at the current time (see coupled_kernels.outputs)
+        self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
         self.bed = None
         if design.particles.fill_fraction > 0.0:
             from mgsp_core.particles.bed import bed_from_design
@@ -87,7 +87,7 @@ class CoupledSimulator:
             self.bed = bed_from_design(design, frame_origin_m=rm.platform_centre_m)
             self._dt_dem = self.bed.dt  # the DEM's own choice, or design.particles.time_step_s
             self._v_limit = self._resolved_speed(self._dt_dem)
-            self._reach = float(np.max(np.linalg.norm(self.bed.geom[0] - rm.ref_m, axis=1)))
+            self._reach = float(np.max(np.linalg.norm(self.bed.geom.cell_pos - rm.ref_m, axis=1)))
             self._settle()
         self._e_struct0 = self.structure_energy()
         self._e_part0 = self.particle_energy()
@@ -102,15 +102,15 @@ class CoupledSimulator:
 
     def _shift_particles(self, u: np.ndarray) -> None:
         """Move every particle with its cell's rigid displacement u (6,) about the payload CM."""
-        x, start = self.bed.arrays[0], self.bed.arrays[10]
-        cell_pos = self.bed.geom[0]
+        x, start = self.bed.arrays.x, self.bed.arrays.cell_start
+        cell_pos = self.bed.geom.cell_pos
         for c in range(cell_pos.shape[0]):  # (the Verlet references are relative to the cell)
             x[start[c]:start[c + 1]] += u[:3] + np.cross(u[3:], cell_pos[c] - self.rm.ref_m)
 
     def _weight_wrench(self) -> np.ndarray:
         """(6,) the particles' weight as a wrench at the payload CM [N, N m] (the static load)."""
-        x, start = self.bed.arrays[0], self.bed.arrays[10]
-        cell_pos, _, weights = self.bed.geom
+        x, start = self.bed.arrays.x, self.bed.arrays.cell_start
+        cell_pos, weights = self.bed.geom.cell_pos, self.bed.geom.weights
         f = np.array([0.0, 0.0, -self.bed.particle_mass_kg * self.design.structure.gravity_m_s2])
         w = np.zeros(6)
         for c in range(cell_pos.shape[0]):

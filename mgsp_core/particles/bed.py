@@ -4,7 +4,7 @@ The thin layer over :mod:`mgsp_core.particles.kernels`.  Typical use::
 
     bed = bed_from_design(design)               # representative cells of the honeycomb
     bed.prime(p_ref)                            # forces at the initial state
-    dem_kernels.dem_step(*bed.step_args(p_ref), u, ud, out, acc)   # or bed.step(...)
+    kernels.dem_step(*bed.step_args(p_ref), u, ud, out, acc)   # or bed.step(...)
 
 Contact coefficients (see ``docs/particles.md``): Hertz normal force
 ``F_el = (4/3) Y* sqrt(R*) d^1.5`` with restitution damping ``-gamma_n v_n``,
@@ -223,10 +223,10 @@ class ParticleBed:
 
     Attributes
     ----------
-    arrays : tuple
-        The kernels' ``bed`` tuple (:data:`mgsp_core.particles.kernels.BED_FIELDS`).
-    geom : tuple
-        ``(cell_pos (C,3) [m], wall_n (C,6,3), weights (C,))``.
+    arrays : mgsp_core.particles.kernels.Bed
+        The kernels' state and scratch arrays (fields ``BED_FIELDS``).
+    geom : mgsp_core.particles.kernels.Geom
+        ``cell_pos`` (C,3) [m], ``wall_n`` (C,6,3), ``weights`` (C,).
     prm : ndarray (N_PRM,)
         Kernel parameters.
     cell_centres_m : ndarray (C,2)
@@ -254,15 +254,15 @@ class ParticleBed:
     # --- sizes -----------------------------------------------------------------------
     @property
     def n_cells(self) -> int:
-        return int(self.geom[2].shape[0])
+        return int(self.geom.weights.shape[0])
 
     @property
     def n_particles(self) -> int:
-        return int(self.arrays[0].shape[0])
+        return int(self.arrays.x.shape[0])
 
     @property
     def weights(self) -> np.ndarray:
-        return self.geom[2]
+        return self.geom.weights
 
     @property
     def dt(self) -> float:
@@ -275,7 +275,7 @@ class ParticleBed:
     @property
     def represented_mass_kg(self) -> float:
         """Particle mass of the honeycomb the bed stands for (weights applied) [kg]."""
-        counts = np.diff(self.arrays[10])
+        counts = np.diff(self.arrays.cell_start)
         return float(np.dot(self.weights, counts) * self.prm[dk.P_M])
 
     # --- stepping ----------------------------------------------------------------------
@@ -297,7 +297,7 @@ class ParticleBed:
                     u, ud, out, acc)
 
     def check_status(self) -> None:
-        st = self.arrays[19]
+        st = self.arrays.status
         if np.any(st != 0):
             raise RuntimeError(f"DEM neighbour list overflow in cells {np.nonzero(st)[0].tolist()}")
 
@@ -316,12 +316,12 @@ class ParticleBed:
     def get_state(self) -> dict:
         """Copies of every state array (positions, velocities, angular velocities, forces,
         neighbour lists and contact histories); restoring it continues bitwise."""
-        return {name: self.arrays[dk.BED_FIELDS.index(name)].copy() for name in dk.STATE_FIELDS}
+        return {name: getattr(self.arrays, name).copy() for name in dk.STATE_FIELDS}
 
     def set_state(self, state: dict) -> None:
         """Copy a state from :meth:`get_state` back into the bed's arrays (in place)."""
         for name in dk.STATE_FIELDS:
-            dst = self.arrays[dk.BED_FIELDS.index(name)]
+            dst = getattr(self.arrays, name)
             src = np.asarray(state[name])
             if src.shape != dst.shape or src.dtype != dst.dtype:
                 raise ValueError(f"state[{name!r}]: shape {src.shape} {src.dtype}, expected "
@@ -356,12 +356,12 @@ def build_bed(p: Particles, top: TopPlatform, centres_m: np.ndarray, weights: np
     arrays = dk.allocate_bed(np.full(ncell, n))
     if n:
         for c in range(ncell):
-            arrays[0][c * n:(c + 1) * n] = beds.positions_m[c % len(beds.positions_m)]
+            arrays.x[c * n:(c + 1) * n] = beds.positions_m[c % len(beds.positions_m)]
     origin = np.asarray(frame_origin_m, dtype=float)
     cell_pos = np.zeros((ncell, 3))
     cell_pos[:, 0:2] = np.asarray(centres_m)[:, 0:2]
     cell_pos += origin
-    geom = (cell_pos, wall_n, np.asarray(weights, dtype=float).copy())
+    geom = dk.Geom(cell_pos, wall_n, np.asarray(weights, dtype=float).copy())
     return ParticleBed(
         arrays, geom, prm, np.asarray(centres_m, dtype=float).copy(), n,
         float(np.mean(beds.bed_height_m)) if n else 0.0,

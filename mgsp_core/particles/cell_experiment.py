@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mgsp_core.particles import bed as dem
 from mgsp_core.particles import kernels as dk
+from mgsp_core.particles.bed import ParticleBed, patch_bed
 from mgsp_core.particles import honeycomb
 from mgsp_core.config import Design
 from mgsp_core.validation import InputError
@@ -39,7 +39,7 @@ class CellExperiment:
     frequency_hz: float = 30.0
     duration_s: float = 0.1
     cells: int = 1
-    #: energy snapshots per run (for the plot)
+    #: energy snapshots per run (for the plot), half of them in each half of the run
     samples: int = 400
 
     def __post_init__(self):
@@ -51,6 +51,8 @@ class CellExperiment:
                 raise InputError(f"{name} = {v!r}: must be a finite number > 0")
         if isinstance(self.cells, bool) or not isinstance(self.cells, int) or not 1 <= self.cells <= 10000:
             raise InputError(f"cells = {self.cells!r}: must be an integer in [1, 10000]")
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 2:
+            raise InputError(f"samples = {self.samples!r}: must be an integer >= 2")
 
 
 @dataclass
@@ -70,7 +72,8 @@ class CellResult:
     wall_time_s: float
     bed_height_m: float
     solid_fraction: float
-    #: (n, 10): t [s], cumulative work, D_n, D_t, D_r [J], energies (5) [J] (see dem_kernels)
+    #: (n, 10): t [s], cumulative work, D_n, D_t, D_r [J], energies (5) [J] (see
+    #: :func:`mgsp_core.particles.kernels.shake_run`)
     history: np.ndarray = dataclasses.field(repr=False)
 
     @property
@@ -104,18 +107,26 @@ class CellResult:
         }
 
 
-def shake(bed: dem.ParticleBed, axis: int, amplitude_m: float, frequency_hz: float,
-          nsteps: int, samples: int = 0, check_escape: bool = False):
-    """Shake a primed bed from t = 0 for ``nsteps``; returns (acc (4,), hist, worst escape,
-    wall time excluding compilation)."""
+def shake(bed: ParticleBed, axis: int, amplitude_m: float, frequency_hz: float,
+          nsteps: int, samples: int = 0, check_escape: bool = False, t0_s: float = 0.0,
+          acc: np.ndarray | None = None):
+    """Shake a primed bed, its walls at ``u[axis] = amplitude_m sin(2 pi frequency_hz t)``,
+    for ``nsteps`` steps from time ``t0_s`` [s].
+
+    ``acc`` (4,) [J], accumulated in place, continues a shake that ran until ``t0_s``
+    (zeros when None).  A history row (as :attr:`CellResult.history`) is taken every
+    ``nsteps // samples`` steps (none when ``samples`` is 0).  Returns (acc, history, the
+    worst escape [m] of :func:`mgsp_core.particles.kernels.shake_run`, wall time of the
+    kernel [s], which includes compilation on the first call).
+    """
     omega = 2.0 * math.pi * frequency_hz
-    acc = np.zeros(4)
+    acc = np.zeros(4) if acc is None else acc
     wrench = np.zeros(6)
     every = max(1, nsteps // samples) if samples else 0
     hist = np.zeros((nsteps // every if every else 0, 10))
     p_ref = np.zeros(3)
     t0 = time.perf_counter()
-    worst = dk.shake_run(bed.arrays, bed.geom, bed.prm, p_ref, axis, amplitude_m, omega, 0.0,
+    worst = dk.shake_run(bed.arrays, bed.geom, bed.prm, p_ref, axis, amplitude_m, omega, t0_s,
                          nsteps, every, acc, wrench, hist, check_escape)
     wall = time.perf_counter() - t0
     bed.check_status()
@@ -125,7 +136,7 @@ def shake(bed: dem.ParticleBed, axis: int, amplitude_m: float, frequency_hz: flo
 def _warm_up():
     """Compile (or load) the kernels on a tiny bed so that timings exclude compilation."""
     bed = dk.allocate_bed(np.array([0]))
-    geom = (np.zeros((1, 3)), honeycomb.wall_normals(np.zeros(1)), np.ones(1))
+    geom = dk.Geom(np.zeros((1, 3)), honeycomb.wall_normals(np.zeros(1)), np.ones(1))
     dk.shake_run(bed, geom, np.ones(dk.N_PRM), np.zeros(3), 2, 0.0, 1.0, 0.0, 1, 1,
                  np.zeros(4), np.zeros(6), np.zeros((1, 10)), True)
 
@@ -137,7 +148,7 @@ def run_cell_experiment(design: Design, exp: CellExperiment) -> CellResult:
     v_wall = 2.0 * math.pi * exp.frequency_hz * exp.amplitude_m
     g = design.structure.gravity_m_s2
     impact = 2.0 * v_wall + math.sqrt(2.0 * g * design.top_platform.core_height_m)
-    bed = dem.patch_bed(design, exp.cells, impact_speed_m_s=impact)
+    bed = patch_bed(design, exp.cells, impact_speed_m_s=impact)
     axis = 2 if exp.axis == "z" else 0
     bed.prime(np.zeros(3))
     e0 = bed.energy()["total_j"]
@@ -145,23 +156,13 @@ def run_cell_experiment(design: Design, exp: CellExperiment) -> CellResult:
     nsteps = max(2, int(round(exp.duration_s / dt)))
     half = nsteps // 2
     _warm_up()
-    acc1, hist1, _, w1 = shake(bed, axis, exp.amplitude_m, exp.frequency_hz, half,
-                               exp.samples // 2)
-    acc_half = acc1.copy()
-    # second half: continue from t = half * dt (shake_run takes t0)
-    omega = 2.0 * math.pi * exp.frequency_hz
-    acc = acc1.copy()
-    wrench = np.zeros(6)
+    acc, hist1, _, w1 = shake(bed, axis, exp.amplitude_m, exp.frequency_hz, half,
+                              exp.samples // 2)
+    d_half = acc[1:].sum()
     rest = nsteps - half
-    every = max(1, rest // max(1, exp.samples - exp.samples // 2))
-    hist2 = np.zeros((rest // every, 10))
-    t0 = time.perf_counter()
-    dk.shake_run(bed.arrays, bed.geom, bed.prm, np.zeros(3), axis, exp.amplitude_m, omega,
-                 half * dt, rest, every, acc, wrench, hist2, False)
-    w2 = time.perf_counter() - t0
-    bed.check_status()
+    acc, hist2, _, w2 = shake(bed, axis, exp.amplitude_m, exp.frequency_hz, rest,
+                              exp.samples - exp.samples // 2, t0_s=half * dt, acc=acc)
     e1 = bed.energy()["total_j"]
-    d_half = acc_half[1:].sum()
     d_end = acc[1:].sum()
     t_second = rest * dt
     p_mean = (d_end - d_half) / t_second

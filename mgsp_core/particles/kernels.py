@@ -15,15 +15,16 @@ core mid-plane).  Particle positions ``x`` are in the cell frame of their cell. 
 platform is a rigid body moving by small rotation about ``p_ref``: a wall point p moves
 to ``p + u[:3] + u[3:] x (p - p_ref)``.
 
-Arrays.  ``bed`` is the tuple of state and scratch arrays (see :data:`BED_FIELDS`),
-``geom`` the tuple ``(cell_pos (C,3) [m], wall_n (C,6,3) outward unit wall normals,
-weights (C,))`` and ``prm`` the float64 parameter vector indexed by the ``P_*``
-constants below.  Particles of cell c are ``cell_start[c]:cell_start[c+1]``.
+Arrays.  ``bed`` is a :class:`Bed` of state and scratch arrays (fields :data:`BED_FIELDS`),
+``geom`` a :class:`Geom` (fields :data:`GEOM_FIELDS`) and ``prm`` the float64 parameter
+vector indexed by the ``P_*`` constants below.  Particles of cell c are
+``cell_start[c]:cell_start[c+1]``.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -37,7 +38,7 @@ P_G = 4  # gravity magnitude, acting along -z [m/s^2]
 P_APO = 5  # inner apothem of the hexagon (centre to wall face) [m]
 P_HH = 6  # half the inner cell height (mid-plane to face sheet) [m]
 P_SKIN = 7  # Verlet-list skin [m]
-# particle-particle (PP) and particle-wall (PW) contact coefficients:
+# particle-particle (PP) and particle-wall (PW) contact coefficients, six each in this order:
 #   F_el = KH d^1.5, damping force -GN d^0.25 v_n, S_t = ST d^0.5, gamma_t = GT d^0.25
 P_KH_PP = 8
 P_GN_PP = 9
@@ -62,7 +63,7 @@ A_DN = 1  # dissipated in normal contact damping [J]
 A_DT = 2  # dissipated in tangential contacts (slip + damping) [J]
 A_DR = 3  # dissipated by rolling resistance [J]
 
-#: names of the arrays of the ``bed`` tuple, in order
+#: names of the arrays of a :class:`Bed`, in order
 BED_FIELDS = (
     "x",  # (N,3) positions, cell frame [m]
     "v",  # (N,3) velocities [m/s]
@@ -77,9 +78,11 @@ BED_FIELDS = (
     "cell_start",  # (C+1,) int64 particle offsets
     "cell_un",  # (C,) normal elastic energy at the last force evaluation [J]
     "cell_ut",  # (C,) tangential spring energy at the last force evaluation [J]
-    "acc_p",  # (N,12) per-particle power accumulators (scratch)
+    # (N,12) per-particle power accumulators of the contact loads (scratch): normal damping
+    # force [0:3], tangential force [3:6], its torque [6:9], rolling couple [9:12]
+    "acc_p",
     "cell_wr",  # (C,6) per-cell wrench on the walls, about the cell-frame origin (scratch)
-    "cell_en",  # (C,4) per-cell energy increments of the last step (scratch)
+    "cell_en",  # (C,4) per-cell energy increments of the last step, A_* order (scratch)
     "planes",  # (C,8,4) current wall planes: outward normal, offset (scratch)
     "nb_tmp",  # (C,MAX_NB) int32 (scratch)
     "xi_tmp",  # (C,MAX_NB,3) (scratch)
@@ -88,6 +91,17 @@ BED_FIELDS = (
 #: fields that make up the restorable state (the rest is scratch)
 STATE_FIELDS = ("x", "v", "w", "f", "tq", "nb", "nb_n", "xi_p", "xi_w", "x_ref",
                 "cell_un", "cell_ut")
+#: names of the arrays of a :class:`Geom`, in order
+GEOM_FIELDS = (
+    "cell_pos",  # (C,3) global rest position of each cell centre [m]
+    "wall_n",  # (C,6,3) outward unit normals of the six walls, platform frame
+    "weights",  # (C,) cells of the honeycomb each simulated cell stands for [-]
+)
+
+Bed = namedtuple("Bed", BED_FIELDS)
+Bed.__doc__ = "The DEM's state and scratch arrays (see BED_FIELDS); updated in place."
+Geom = namedtuple("Geom", GEOM_FIELDS)
+Geom.__doc__ = "The cells' geometry and weights (see GEOM_FIELDS)."
 
 
 @njit(cache=True)
@@ -96,8 +110,11 @@ def _cross(ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True)
-def _cell_planes(c, cell_pos, wall_n, prm, p_ref, u, planes):
-    """Wall planes of cell c displaced by the rigid motion u; returns the cell's displacement."""
+def _cell_planes(c, geom, prm, p_ref, u, planes):
+    """Wall planes of cell c displaced by the rigid motion u into planes[c]; returns the
+    cell's displacement (3) [m]."""
+    cell_pos = geom.cell_pos
+    wall_n = geom.wall_n
     apo = prm[P_APO]
     hh = prm[P_HH]
     lx = cell_pos[c, 0] - p_ref[0]
@@ -136,8 +153,11 @@ def _cell_planes(c, cell_pos, wall_n, prm, p_ref, u, planes):
 
 
 @njit(cache=True)
-def _rebuild(c, s0, s1, x, nb, nb_n, xi_p, x_ref, nb_tmp, xi_tmp, status, rc2, dcx, dcy, dcz):
-    """Verlet list of cell c (pairs j > i within rc), carrying the tangential histories over."""
+def _rebuild(c, s0, s1, bed, rc2, dcx, dcy, dcz):
+    """Verlet list of cell c (pairs j > i closer than sqrt(rc2) [m]), carrying the tangential
+    histories over; the cell displaced by dc [m]."""
+    x, nb, nb_n, xi_p, x_ref = bed.x, bed.nb, bed.nb_n, bed.xi_p, bed.x_ref
+    nb_tmp, xi_tmp, status = bed.nb_tmp, bed.xi_tmp, bed.status
     for i in range(s0, s1):
         cnt = 0
         for j in range(i + 1, s1):
@@ -211,60 +231,132 @@ def _hertz_mindlin(delta, nx, ny, nz, vrx, vry, vrz, px, py, pz, kh, gn, stc, gt
     return fn, fel, fn - fel, ftx, fty, ftz, px, py, pz, 0.5 * st * (px * px + py * py + pz * pz)
 
 
-@njit(cache=True)
-def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
-    (x, v, w, f, tq, nb, nb_n, xi_p, xi_w, x_ref, cell_start, cell_un, cell_ut,
-     acc_p, cell_wr, cell_en, planes, nb_tmp, xi_tmp, status) = bed
-    cell_pos, wall_n, weights = geom
-    s0 = cell_start[c]
-    s1 = cell_start[c + 1]
-    for k in range(6):
-        cell_wr[c, k] = 0.0
-    for k in range(4):
-        cell_en[c, k] = 0.0
-    if s1 == s0:
-        return
-    r = prm[P_R]
-    m = prm[P_M]
-    inertia = prm[P_I]
+@njit(cache=True, inline="always")
+def _coefficients(prm, base):
+    """The six contact coefficients ``prm[base:base+6]`` (``base`` P_KH_PP or P_KH_PW):
+    (KH, GN, ST, GT, mu, mu_r R*) in SI units."""
+    return prm[base], prm[base + 1], prm[base + 2], prm[base + 3], prm[base + 4], prm[base + 5]
+
+
+@njit(cache=True, inline="always")
+def _load(bed, k, fx, fy, fz, fdx, fdy, fdz, ftx, fty, ftz, tx, ty, tz):
+    """Add a contact's load to particle k: force F [N] to f, torque t [N m] to tq, and to
+    acc_p its normal damping force fd, tangential force ft [N] and torque t."""
+    f, tq, acc_p = bed.f, bed.tq, bed.acc_p
+    f[k, 0] += fx
+    f[k, 1] += fy
+    f[k, 2] += fz
+    tq[k, 0] += tx
+    tq[k, 1] += ty
+    tq[k, 2] += tz
+    acc_p[k, 0] += fdx
+    acc_p[k, 1] += fdy
+    acc_p[k, 2] += fdz
+    acc_p[k, 3] += ftx
+    acc_p[k, 4] += fty
+    acc_p[k, 5] += ftz
+    acc_p[k, 6] += tx
+    acc_p[k, 7] += ty
+    acc_p[k, 8] += tz
+
+
+@njit(cache=True, inline="always")
+def _couple(bed, k, mx, my, mz):
+    """Add a rolling couple m [N m] to particle k's torque tq and to acc_p."""
+    tq, acc_p = bed.tq, bed.acc_p
+    tq[k, 0] += mx
+    tq[k, 1] += my
+    tq[k, 2] += mz
+    acc_p[k, 9] += mx
+    acc_p[k, 10] += my
+    acc_p[k, 11] += mz
+
+
+@njit(cache=True, inline="always")
+def _contact(bed, i, j, delta, nx, ny, nz, cl, vrx, vry, vrz, wrx, wry, wrz, hist, h, cf, dt):
+    """One contact of particle i with particle j > i, or with a wall when j < 0.
+
+    Overlap delta [m], unit normal n (towards i), lever arm cl from i's centre to the
+    contact point [m], velocity vr of i's contact point relative to the other body [m/s],
+    angular velocity wr of i relative to it [rad/s], tangential history ``hist[i, h]`` [m]
+    (updated), coefficients cf (:func:`_coefficients`), time step dt [s].  Loads particle i
+    with the contact force (:func:`_hertz_mindlin`), its torque and the rolling couple
+    -mr wr, mr = mu_r R* F_el / |wr| (CDT), and particle j with their reactions
+    (:func:`_load`, :func:`_couple`).  Returns (normal elastic energy [J], tangential spring
+    energy [J], F on i (3) [N], damping part of F_n [N], F_t (3) [N], mr [N m s/rad],
+    whether the rolling couple acts).
+    """
+    kh, gn, stc, gtc, mu, mur = cf
+    fn, fel, fdn, ftx, fty, ftz, px, py, pz, e_t = _hertz_mindlin(
+        delta, nx, ny, nz, vrx, vry, vrz, hist[i, h, 0], hist[i, h, 1], hist[i, h, 2],
+        kh, gn, stc, gtc, mu, dt)
+    hist[i, h, 0] = px
+    hist[i, h, 1] = py
+    hist[i, h, 2] = pz
+    fx = fn * nx + ftx
+    fy = fn * ny + fty
+    fz = fn * nz + ftz
+    cx, cy, cz = _cross(nx, ny, nz, ftx, fty, ftz)
+    tx = -cl * cx
+    ty = -cl * cy
+    tz = -cl * cz
+    fdx = fdn * nx
+    fdy = fdn * ny
+    fdz = fdn * nz
+    _load(bed, i, fx, fy, fz, fdx, fdy, fdz, ftx, fty, ftz, tx, ty, tz)
+    if j >= 0:  # the reaction: opposite force, same torque (the lever arm is opposite too)
+        _load(bed, j, -fx, -fy, -fz, -fdx, -fdy, -fdz, -ftx, -fty, -ftz, tx, ty, tz)
+    mr = 0.0
+    rolling = False
+    if mur > 0.0:
+        wm = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
+        if wm > 0.0:
+            rolling = True
+            mr = mur * fel / wm
+            mx = mr * wrx
+            my = mr * wry
+            mz = mr * wrz
+            _couple(bed, i, -mx, -my, -mz)
+            if j >= 0:
+                _couple(bed, j, mx, my, mz)
+    return 0.4 * fel * delta, e_t, fx, fy, fz, fdn, ftx, fty, ftz, mr, rolling
+
+
+@njit(cache=True, inline="always")
+def _kick_drift(s0, s1, bed, prm, dcx, dcy, dcz):
+    """First half kick (v, w from f, tq) and drift (x) of particles s0:s1 over the time step.
+
+    Returns whether one of them moved more than half the skin relative to the cell (displaced
+    by dc [m]) since the Verlet list was built.
+    """
+    x, v, w, f, tq, x_ref = bed.x, bed.v, bed.w, bed.f, bed.tq, bed.x_ref
     dt = prm[P_DT]
-    g = prm[P_G]
-    dcx, dcy, dcz = _cell_planes(c, cell_pos, wall_n, prm, p_ref, u, planes)
-    # velocity of the cell-frame origin and angular velocity of the walls
-    ox, oy, oz = ud[3], ud[4], ud[5]
-    ex, ey, ez = _cross(ox, oy, oz, cell_pos[c, 0] - p_ref[0], cell_pos[c, 1] - p_ref[1],
-                        cell_pos[c, 2] - p_ref[2])
-    vcx = ud[0] + ex
-    vcy = ud[1] + ey
-    vcz = ud[2] + ez
-
-    # first half kick and drift; displacement check for the Verlet list
     skin = prm[P_SKIN]
+    hm = 0.5 * dt / prm[P_M]
+    hi = 0.5 * dt / prm[P_I]
+    lim2 = 0.25 * skin * skin
     need = False
-    if advance:
-        hm = 0.5 * dt / m
-        hi = 0.5 * dt / inertia
-        lim2 = 0.25 * skin * skin
-        for i in range(s0, s1):
-            for a in range(3):
-                v[i, a] += hm * f[i, a]
-                w[i, a] += hi * tq[i, a]
-            x[i, 0] += dt * v[i, 0]
-            x[i, 1] += dt * v[i, 1]
-            x[i, 2] += dt * v[i, 2]
-            ddx = x[i, 0] - dcx - x_ref[i, 0]
-            ddy = x[i, 1] - dcy - x_ref[i, 1]
-            ddz = x[i, 2] - dcz - x_ref[i, 2]
-            if ddx * ddx + ddy * ddy + ddz * ddz > lim2:
-                need = True
-    else:
-        need = True
-    if need:
-        rc = 2.0 * r + skin
-        _rebuild(c, s0, s1, x, nb, nb_n, xi_p, x_ref, nb_tmp, xi_tmp, status, rc * rc,
-                 dcx, dcy, dcz)
+    for i in range(s0, s1):
+        for a in range(3):
+            v[i, a] += hm * f[i, a]
+            w[i, a] += hi * tq[i, a]
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+        x[i, 2] += dt * v[i, 2]
+        ddx = x[i, 0] - dcx - x_ref[i, 0]
+        ddy = x[i, 1] - dcy - x_ref[i, 1]
+        ddz = x[i, 2] - dcz - x_ref[i, 2]
+        if ddx * ddx + ddy * ddy + ddz * ddz > lim2:
+            need = True
+    return need
 
-    # forces
+
+@njit(cache=True, inline="always")
+def _clear_loads(s0, s1, bed, prm):
+    """Particles s0:s1: force = weight [N], torque and power accumulators zero."""
+    f, tq, acc_p = bed.f, bed.tq, bed.acc_p
+    m = prm[P_M]
+    g = prm[P_G]
     for i in range(s0, s1):
         f[i, 0] = 0.0
         f[i, 1] = 0.0
@@ -273,15 +365,19 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
             tq[i, a] = 0.0
         for a in range(12):
             acc_p[i, a] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _pair_contacts(s0, s1, bed, prm):
+    """Contacts of the Verlet pairs among particles s0:s1 (:func:`_contact`); the history of
+    a pair apart is reset.  Returns their (normal elastic, tangential spring) energy [J]."""
+    x, v, w, nb, nb_n, xi_p = bed.x, bed.v, bed.w, bed.nb, bed.nb_n, bed.xi_p
+    r = prm[P_R]
+    dt = prm[P_DT]
+    cf = _coefficients(prm, P_KH_PP)
+    d2max = 4.0 * r * r
     un = 0.0
     ut = 0.0
-    d2max = 4.0 * r * r
-    kh = prm[P_KH_PP]
-    gn = prm[P_GN_PP]
-    stc = prm[P_ST_PP]
-    gtc = prm[P_GT_PP]
-    mu = prm[P_MU_PP]
-    mur = prm[P_MUR_PP]
     for i in range(s0, s1):
         for s in range(nb_n[i]):
             j = nb[i, s]
@@ -308,80 +404,31 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
             vrx = v[i, 0] - v[j, 0] - cl * qx
             vry = v[i, 1] - v[j, 1] - cl * qy
             vrz = v[i, 2] - v[j, 2] - cl * qz
-            fn, fel, fdn, ftx, fty, ftz, px, py, pz, e_t = _hertz_mindlin(
-                delta, nx, ny, nz, vrx, vry, vrz, xi_p[i, s, 0], xi_p[i, s, 1], xi_p[i, s, 2], kh, gn, stc, gtc, mu, dt)
-            un += 0.4 * fel * delta
-            xi_p[i, s, 0] = px
-            xi_p[i, s, 1] = py
-            xi_p[i, s, 2] = pz
+            e_n, e_t, _, _, _, _, _, _, _, _, _ = _contact(
+                bed, i, j, delta, nx, ny, nz, cl, vrx, vry, vrz, w[i, 0] - w[j, 0],
+                w[i, 1] - w[j, 1], w[i, 2] - w[j, 2], xi_p, s, cf, dt)
+            un += e_n
             ut += e_t
-            fx = fn * nx + ftx
-            fy = fn * ny + fty
-            fz = fn * nz + ftz
-            f[i, 0] += fx
-            f[i, 1] += fy
-            f[i, 2] += fz
-            f[j, 0] -= fx
-            f[j, 1] -= fy
-            f[j, 2] -= fz
-            cx, cy, cz = _cross(nx, ny, nz, ftx, fty, ftz)
-            tx = -cl * cx
-            ty = -cl * cy
-            tz = -cl * cz
-            tq[i, 0] += tx
-            tq[i, 1] += ty
-            tq[i, 2] += tz
-            tq[j, 0] += tx
-            tq[j, 1] += ty
-            tq[j, 2] += tz
-            # power bookkeeping: normal damping force, tangential force and torque
-            acc_p[i, 0] += fdn * nx
-            acc_p[i, 1] += fdn * ny
-            acc_p[i, 2] += fdn * nz
-            acc_p[j, 0] -= fdn * nx
-            acc_p[j, 1] -= fdn * ny
-            acc_p[j, 2] -= fdn * nz
-            acc_p[i, 3] += ftx
-            acc_p[i, 4] += fty
-            acc_p[i, 5] += ftz
-            acc_p[j, 3] -= ftx
-            acc_p[j, 4] -= fty
-            acc_p[j, 5] -= ftz
-            acc_p[i, 6] += tx
-            acc_p[i, 7] += ty
-            acc_p[i, 8] += tz
-            acc_p[j, 6] += tx
-            acc_p[j, 7] += ty
-            acc_p[j, 8] += tz
-            if mur > 0.0:
-                wrx = w[i, 0] - w[j, 0]
-                wry = w[i, 1] - w[j, 1]
-                wrz = w[i, 2] - w[j, 2]
-                wm = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
-                if wm > 0.0:
-                    mr = mur * fel / wm
-                    tq[i, 0] -= mr * wrx
-                    tq[i, 1] -= mr * wry
-                    tq[i, 2] -= mr * wrz
-                    tq[j, 0] += mr * wrx
-                    tq[j, 1] += mr * wry
-                    tq[j, 2] += mr * wrz
-                    acc_p[i, 9] -= mr * wrx
-                    acc_p[i, 10] -= mr * wry
-                    acc_p[i, 11] -= mr * wrz
-                    acc_p[j, 9] += mr * wrx
-                    acc_p[j, 10] += mr * wry
-                    acc_p[j, 11] += mr * wrz
+    return un, ut
 
-    # walls, floor and ceiling
-    kh = prm[P_KH_PW]
-    gn = prm[P_GN_PW]
-    stc = prm[P_ST_PW]
-    gtc = prm[P_GT_PW]
-    mu = prm[P_MU_PW]
-    mur = prm[P_MUR_PW]
-    win = 0.0  # power of the walls on the particles
-    dn_w = 0.0  # wall-side terms of the dissipation powers
+
+@njit(cache=True, inline="always")
+def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
+    """Contacts of particles s0:s1 with the walls, floor and ceiling of cell c (``planes[c]``)
+    (:func:`_contact`); the history of a wall apart is reset.
+
+    The walls move rigidly: velocity vc [m/s] at the cell-frame origin, angular velocity o
+    [rad/s].  Writes the particles' wrench on the walls into ``cell_wr[c]`` [N, N m] (about
+    the cell-frame origin).  Continues the energies un, ut [J] of :func:`_pair_contacts`;
+    returns (un, ut, power of the walls on the particles [W], wall-side parts of the
+    normal, tangential and rolling dissipation powers [W]).
+    """
+    x, v, w, xi_w, planes = bed.x, bed.v, bed.w, bed.xi_w, bed.planes
+    r = prm[P_R]
+    dt = prm[P_DT]
+    cf = _coefficients(prm, P_KH_PW)
+    win = 0.0
+    dn_w = 0.0
     wt_w = 0.0
     dr_w = 0.0
     fwx = 0.0
@@ -405,6 +452,7 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
             ny = -pny
             nz = -pnz
             cl = r - delta
+            # contact point and the wall's velocity there
             ycx = x[i, 0] - cl * nx
             ycy = x[i, 1] - cl * ny
             ycz = x[i, 2] - cl * nz
@@ -416,35 +464,13 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
             vrx = v[i, 0] - cl * qx - vwx
             vry = v[i, 1] - cl * qy - vwy
             vrz = v[i, 2] - cl * qz - vwz
-            fn, fel, fdn, ftx, fty, ftz, px, py, pz, e_t = _hertz_mindlin(
-                delta, nx, ny, nz, vrx, vry, vrz, xi_w[i, k, 0], xi_w[i, k, 1], xi_w[i, k, 2], kh, gn, stc, gtc, mu, dt)
-            un += 0.4 * fel * delta
-            xi_w[i, k, 0] = px
-            xi_w[i, k, 1] = py
-            xi_w[i, k, 2] = pz
+            wrx = w[i, 0] - ox
+            wry = w[i, 1] - oy
+            wrz = w[i, 2] - oz
+            e_n, e_t, fx, fy, fz, fdn, ftx, fty, ftz, mr, rolling = _contact(
+                bed, i, -1, delta, nx, ny, nz, cl, vrx, vry, vrz, wrx, wry, wrz, xi_w, k, cf, dt)
+            un += e_n
             ut += e_t
-            fx = fn * nx + ftx
-            fy = fn * ny + fty
-            fz = fn * nz + ftz
-            f[i, 0] += fx
-            f[i, 1] += fy
-            f[i, 2] += fz
-            cx, cy, cz = _cross(nx, ny, nz, ftx, fty, ftz)
-            tx = -cl * cx
-            ty = -cl * cy
-            tz = -cl * cz
-            tq[i, 0] += tx
-            tq[i, 1] += ty
-            tq[i, 2] += tz
-            acc_p[i, 0] += fdn * nx
-            acc_p[i, 1] += fdn * ny
-            acc_p[i, 2] += fdn * nz
-            acc_p[i, 3] += ftx
-            acc_p[i, 4] += fty
-            acc_p[i, 5] += ftz
-            acc_p[i, 6] += tx
-            acc_p[i, 7] += ty
-            acc_p[i, 8] += tz
             win += fx * vwx + fy * vwy + fz * vwz
             dn_w += fdn * (nx * vwx + ny * vwy + nz * vwz)
             wt_w += ftx * vwx + fty * vwy + ftz * vwz
@@ -456,41 +482,35 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
             mwx -= bx
             mwy -= by
             mwz -= bz
-            if mur > 0.0:
-                wrx = w[i, 0] - ox
-                wry = w[i, 1] - oy
-                wrz = w[i, 2] - oz
-                wm = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
-                if wm > 0.0:
-                    mr = mur * fel / wm
-                    tq[i, 0] -= mr * wrx
-                    tq[i, 1] -= mr * wry
-                    tq[i, 2] -= mr * wrz
-                    acc_p[i, 9] -= mr * wrx
-                    acc_p[i, 10] -= mr * wry
-                    acc_p[i, 11] -= mr * wrz
-                    # the couple on the particle does work through the wall's rotation
-                    pw = -mr * (wrx * ox + wry * oy + wrz * oz)
-                    win += pw
-                    dr_w += pw
-                    mwx += mr * wrx
-                    mwy += mr * wry
-                    mwz += mr * wrz
-
+            if rolling:
+                # the couple on the particle does work through the wall's rotation
+                pw = -mr * (wrx * ox + wry * oy + wrz * oz)
+                win += pw
+                dr_w += pw
+                mwx += mr * wrx
+                mwy += mr * wry
+                mwz += mr * wrz
+    cell_wr = bed.cell_wr
     cell_wr[c, 0] = fwx
     cell_wr[c, 1] = fwy
     cell_wr[c, 2] = fwz
     cell_wr[c, 3] = mwx
     cell_wr[c, 4] = mwy
     cell_wr[c, 5] = mwz
-    if not advance:
-        cell_un[c] = un
-        cell_ut[c] = ut
-        return
+    return un, ut, win, dn_w, wt_w, dr_w
 
-    # second half kick; powers with the synchronous velocities (exact regrouped trapezoid)
-    hm = 0.5 * dt / m
-    hi = 0.5 * dt / inertia
+
+@njit(cache=True, inline="always")
+def _kick_and_ledger(c, s0, s1, bed, prm, win, dn_w, wt_w, dr_w, ut):
+    """Second half kick of particles s0:s1, then the step's energy increments of cell c into
+    ``cell_en[c]`` [J]: the particle-side powers taken with the synchronous velocities
+    (exact regrouped trapezoid) plus the wall-side powers win, dn_w, wt_w, dr_w [W] of
+    :func:`_wall_contacts`; the tangential part less the change of spring energy (ut, the
+    new one [J], against ``cell_ut[c]``)."""
+    v, w, f, tq, acc_p, cell_en = bed.v, bed.w, bed.f, bed.tq, bed.acc_p, bed.cell_en
+    dt = prm[P_DT]
+    hm = 0.5 * dt / prm[P_M]
+    hi = 0.5 * dt / prm[P_I]
     pdn = 0.0
     pwt = 0.0
     pdr = 0.0
@@ -505,10 +525,50 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
     cell_en[c, A_WORK] = win * dt
     cell_en[c, A_DN] = (dn_w - pdn) * dt
     # tangential: minus the work on the relative motion, less the spring energy stored
-    cell_en[c, A_DT] = (wt_w - pwt) * dt - (ut - cell_ut[c])
+    cell_en[c, A_DT] = (wt_w - pwt) * dt - (ut - bed.cell_ut[c])
     cell_en[c, A_DR] = (dr_w - pdr) * dt
-    cell_un[c] = un
-    cell_ut[c] = ut
+
+
+@njit(cache=True)
+def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
+    """One velocity-Verlet step of cell c's particles, the walls at u, moving with ud
+    (see :func:`dem_step`), or, when not ``advance``, the loads at the current state only.
+
+    Writes the cell's wall wrench ``cell_wr[c]``, its energy increments ``cell_en[c]``
+    (zero when not advancing) and its elastic energies ``cell_un[c]``, ``cell_ut[c]``.
+    """
+    s0 = bed.cell_start[c]
+    s1 = bed.cell_start[c + 1]
+    for k in range(6):
+        bed.cell_wr[c, k] = 0.0
+    for k in range(4):
+        bed.cell_en[c, k] = 0.0
+    if s1 == s0:
+        return
+    dcx, dcy, dcz = _cell_planes(c, geom, prm, p_ref, u, bed.planes)
+    # velocity of the cell-frame origin and angular velocity of the walls
+    cell_pos = geom.cell_pos
+    ox, oy, oz = ud[3], ud[4], ud[5]
+    ex, ey, ez = _cross(ox, oy, oz, cell_pos[c, 0] - p_ref[0], cell_pos[c, 1] - p_ref[1],
+                        cell_pos[c, 2] - p_ref[2])
+    vcx = ud[0] + ex
+    vcy = ud[1] + ey
+    vcz = ud[2] + ez
+    if advance:
+        need = _kick_drift(s0, s1, bed, prm, dcx, dcy, dcz)
+    else:
+        need = True
+    if need:
+        rc = 2.0 * prm[P_R] + prm[P_SKIN]
+        _rebuild(c, s0, s1, bed, rc * rc, dcx, dcy, dcz)
+    _clear_loads(s0, s1, bed, prm)
+    un, ut = _pair_contacts(s0, s1, bed, prm)
+    un, ut, win, dn_w, wt_w, dr_w = _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz,
+                                                   ox, oy, oz, un, ut)
+    if advance:
+        _kick_and_ledger(c, s0, s1, bed, prm, win, dn_w, wt_w, dr_w, ut)
+    bed.cell_un[c] = un
+    bed.cell_ut[c] = ut
 
 
 #: beds with fewer particles than this (or a single cell) are stepped on one thread: a
@@ -516,30 +576,35 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
 PARALLEL_MIN_PARTICLES = 1500
 
 
+@njit(cache=True)
+def _parallel(bed):
+    """Whether the bed's cells are stepped in parallel (see PARALLEL_MIN_PARTICLES)."""
+    ncell = bed.cell_start.shape[0] - 1
+    return ncell > 1 and bed.cell_start[ncell] >= PARALLEL_MIN_PARTICLES
+
+
 @njit(cache=True, parallel=True)
 def _all_cells_parallel(bed, geom, prm, p_ref, u, ud, advance):
-    ncell = bed[10].shape[0] - 1
-    for c in prange(ncell):
+    for c in prange(bed.cell_start.shape[0] - 1):
         _cell_step(c, bed, geom, prm, p_ref, u, ud, advance)
 
 
 @njit(cache=True)
 def _all_cells(bed, geom, prm, p_ref, u, ud, advance):
-    cell_start = bed[10]
-    ncell = cell_start.shape[0] - 1
-    if ncell > 1 and cell_start[ncell] >= PARALLEL_MIN_PARTICLES:
+    if _parallel(bed):
         _all_cells_parallel(bed, geom, prm, p_ref, u, ud, advance)
     else:
-        for c in range(ncell):
+        for c in range(bed.cell_start.shape[0] - 1):
             _cell_step(c, bed, geom, prm, p_ref, u, ud, advance)
 
 
 @njit(cache=True)
 def _reduce(bed, geom, p_ref, u, out, acc, accumulate):
     """Sum the per-cell wrenches and energies, times the weights, in cell order."""
-    cell_wr = bed[14]
-    cell_en = bed[15]
-    cell_pos, wall_n, weights = geom
+    cell_wr = bed.cell_wr
+    cell_en = bed.cell_en
+    cell_pos = geom.cell_pos
+    weights = geom.weights
     for k in range(6):
         out[k] = 0.0
     for c in range(cell_wr.shape[0]):
@@ -570,11 +635,11 @@ def dem_step(bed, geom, prm, p_ref, u, ud, out, acc):
 
     Parameters
     ----------
-    bed : tuple of arrays
+    bed : Bed
         The bed state and scratch arrays (:data:`BED_FIELDS`); updated in place.
-    geom : tuple
-        ``(cell_pos (C,3) [m] global rest position of each cell centre, wall_n (C,6,3)
-        outward unit normals of the six walls in the platform frame, weights (C,) [-])``.
+    geom : Geom
+        ``cell_pos`` (C,3) [m] global rest position of each cell centre, ``wall_n`` (C,6,3)
+        outward unit normals of the six walls in the platform frame, ``weights`` (C,) [-].
     prm : ndarray, (N_PRM,)
         Parameter vector (``P_*`` indices), SI units.
     p_ref : ndarray, (3,)
@@ -604,78 +669,54 @@ def dem_prime(bed, geom, prm, p_ref, u, ud, out):
 
 
 @njit(cache=True)
-def bed_energy(bed, geom, prm, out):
-    """Weighted particle energies at the current (synchronous) state.
-
-    ``out`` (5,) is written with [translational kinetic, rotational kinetic,
-    gravitational potential (z of the global rest frame), normal elastic, tangential
-    spring] energy [J].
-    """
-    x, v, w = bed[0], bed[1], bed[2]
-    cell_start = bed[10]
-    cell_un, cell_ut = bed[11], bed[12]
-    cell_pos, wall_n, weights = geom
+def _cell_energy(c, bed, geom, prm, wt):
+    """Energies of cell c times its weight wt [-]: (translational kinetic, rotational
+    kinetic, gravitational potential (z of the global rest frame), normal elastic,
+    tangential spring) [J]."""
+    x, v, w = bed.x, bed.v, bed.w
+    cell_pos = geom.cell_pos
     m = prm[P_M]
-    inertia = prm[P_I]
-    g = prm[P_G]
-    for k in range(5):
-        out[k] = 0.0
-    for c in range(cell_start.shape[0] - 1):
-        kt = 0.0
-        kr = 0.0
-        pe = 0.0
-        for i in range(cell_start[c], cell_start[c + 1]):
-            kt += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]
-            kr += w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2]
-            pe += x[i, 2] + cell_pos[c, 2]
-        wt = weights[c]
-        out[0] += wt * 0.5 * m * kt
-        out[1] += wt * 0.5 * inertia * kr
-        out[2] += wt * m * g * pe
-        out[3] += wt * cell_un[c]
-        out[4] += wt * cell_ut[c]
-
-
-@njit(cache=True)
-def max_escape(bed, geom, prm, p_ref, u):
-    """Largest distance [m] by which a particle centre lies outside its cell's moved walls.
-
-    Negative when every centre is inside (its magnitude is then the smallest clearance).
-    """
-    x = bed[0]
-    cell_start = bed[10]
-    planes = bed[16]
-    cell_pos, wall_n, weights = geom
-    worst = -1e300
-    for c in range(cell_start.shape[0] - 1):
-        _cell_planes(c, cell_pos, wall_n, prm, p_ref, u, planes)
-        for i in range(cell_start[c], cell_start[c + 1]):
-            for k in range(8):
-                d = (planes[c, k, 0] * x[i, 0] + planes[c, k, 1] * x[i, 1]
-                     + planes[c, k, 2] * x[i, 2] - planes[c, k, 3])
-                if d > worst:
-                    worst = d
-    return worst
-
-
-@njit(cache=True)
-def _cell_energy(c, bed, geom, prm, out, o):
-    """Energies of cell c (unweighted) into out[o:o+5] (see :func:`bed_energy`)."""
-    x, v, w = bed[0], bed[1], bed[2]
-    cell_start = bed[10]
-    cell_pos = geom[0]
     kt = 0.0
     kr = 0.0
     pe = 0.0
-    for i in range(cell_start[c], cell_start[c + 1]):
+    for i in range(bed.cell_start[c], bed.cell_start[c + 1]):
         kt += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]
         kr += w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2]
         pe += x[i, 2] + cell_pos[c, 2]
-    out[o] = 0.5 * prm[P_M] * kt
-    out[o + 1] = 0.5 * prm[P_I] * kr
-    out[o + 2] = prm[P_M] * prm[P_G] * pe
-    out[o + 3] = bed[11][c]
-    out[o + 4] = bed[12][c]
+    return (wt * 0.5 * m * kt, wt * 0.5 * prm[P_I] * kr, wt * m * prm[P_G] * pe,
+            wt * bed.cell_un[c], wt * bed.cell_ut[c])
+
+
+@njit(cache=True)
+def bed_energy(bed, geom, prm, out):
+    """Weighted particle energies at the current (synchronous) state.
+
+    ``out`` (5,) is written with the sums over the cells of :func:`_cell_energy` [J].
+    """
+    for k in range(5):
+        out[k] = 0.0
+    for c in range(bed.cell_start.shape[0] - 1):
+        kt, kr, pe, en, et = _cell_energy(c, bed, geom, prm, geom.weights[c])
+        out[0] += kt
+        out[1] += kr
+        out[2] += pe
+        out[3] += en
+        out[4] += et
+
+
+@njit(cache=True)
+def _cell_escape(c, bed, worst):
+    """The larger of worst and the largest distance [m] by which a particle centre of cell c
+    lies outside one of the cell's current wall planes (``planes[c]``)."""
+    x = bed.x
+    planes = bed.planes
+    for i in range(bed.cell_start[c], bed.cell_start[c + 1]):
+        for k in range(8):
+            d = (planes[c, k, 0] * x[i, 0] + planes[c, k, 1] * x[i, 1]
+                 + planes[c, k, 2] * x[i, 2] - planes[c, k, 3])
+            if d > worst:
+                worst = d
+    return worst
 
 
 @njit(cache=True)
@@ -683,10 +724,7 @@ def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, c
                 cell_hist, check_escape, cell_worst, u, ud):
     """All ``nsteps`` steps of cell c under the prescribed motion (cells are independent)."""
     dt = prm[P_DT]
-    cell_en = bed[15]
-    x = bed[0]
-    planes = bed[16]
-    cs = bed[10]
+    cell_en = bed.cell_en
     for k in range(6):
         u[c, k] = 0.0
         ud[c, k] = 0.0
@@ -698,20 +736,19 @@ def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, c
         _cell_step(c, bed, geom, prm, p_ref, u[c], ud[c], True)
         for k in range(4):
             cell_acc[c, k] += cell_en[c, k]
-        if check_escape:
-            # planes[c] hold the walls at this step's position
-            for i in range(cs[c], cs[c + 1]):
-                for k in range(8):
-                    d = (planes[c, k, 0] * x[i, 0] + planes[c, k, 1] * x[i, 1]
-                         + planes[c, k, 2] * x[i, 2] - planes[c, k, 3])
-                    if d > worst:
-                        worst = d
+        if check_escape:  # planes[c] hold the walls at this step's position
+            worst = _cell_escape(c, bed, worst)
         if every > 0 and (n + 1) % every == 0:
             row = (n + 1) // every - 1
             if row < cell_hist.shape[1]:
                 for k in range(4):
                     cell_hist[c, row, k] = cell_acc[c, k]
-                _cell_energy(c, bed, geom, prm, cell_hist[c, row], 4)
+                kt, kr, pe, en, et = _cell_energy(c, bed, geom, prm, 1.0)
+                cell_hist[c, row, 4] = kt
+                cell_hist[c, row, 5] = kr
+                cell_hist[c, row, 6] = pe
+                cell_hist[c, row, 7] = en
+                cell_hist[c, row, 8] = et
     cell_worst[c] = worst
 
 
@@ -732,13 +769,13 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     are independent: each cell runs all its steps in one parallel task (one parallel
     region per call, not per step).  Every ``every`` steps a row of ``hist``
     ((nsteps // every, 10)) is written: [t, acc[0:4] (cumulative), bed energy (5)].
-    Returns the largest escape distance seen (checked every step) when ``check_escape``,
+    Returns the largest distance [m] by which a particle centre lay outside its cell's
+    walls (checked every step; negative: the smallest clearance) when ``check_escape``,
     else -inf.  ``acc`` (4,) accumulates (weighted) as in :func:`dem_step`; ``wrench``
     (6,) is written with the final wrench.
     """
-    cell_start = bed[10]
-    ncell = cell_start.shape[0] - 1
-    weights = geom[2]
+    ncell = bed.cell_start.shape[0] - 1
+    weights = geom.weights
     dt = prm[P_DT]
     nrow = hist.shape[0]
     cell_acc = np.zeros((ncell, 4))
@@ -746,7 +783,7 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     cell_worst = np.full(ncell, -np.inf)
     u = np.zeros((ncell, 6))
     ud = np.zeros((ncell, 6))
-    if ncell > 1 and cell_start[ncell] >= PARALLEL_MIN_PARTICLES:
+    if _parallel(bed):
         _shake_parallel(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
                         cell_hist, check_escape, cell_worst, u, ud)
     else:
@@ -776,19 +813,20 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     return worst
 
 
-def allocate_bed(counts):
-    """Zeroed bed arrays (the :data:`BED_FIELDS` tuple) for cells holding ``counts`` particles."""
+def allocate_bed(counts) -> Bed:
+    """A zeroed :class:`Bed` for cells holding ``counts`` particles."""
     counts = np.asarray(counts, dtype=np.int64)
     ncell = len(counts)
     n = int(counts.sum())
     cell_start = np.zeros(ncell + 1, dtype=np.int64)
     cell_start[1:] = np.cumsum(counts)
-    return (
-        np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
-        np.full((n, MAX_NB), -1, dtype=np.int32), np.zeros(n, dtype=np.int32),
-        np.zeros((n, MAX_NB, 3)), np.zeros((n, 8, 3)), np.zeros((n, 3)),
-        cell_start, np.zeros(ncell), np.zeros(ncell),
-        np.zeros((n, 12)), np.zeros((ncell, 6)), np.zeros((ncell, 4)), np.zeros((ncell, 8, 4)),
-        np.full((ncell, MAX_NB), -1, dtype=np.int32), np.zeros((ncell, MAX_NB, 3)),
-        np.zeros(ncell, dtype=np.int32),
+    return Bed(
+        x=np.zeros((n, 3)), v=np.zeros((n, 3)), w=np.zeros((n, 3)), f=np.zeros((n, 3)),
+        tq=np.zeros((n, 3)), nb=np.full((n, MAX_NB), -1, dtype=np.int32),
+        nb_n=np.zeros(n, dtype=np.int32), xi_p=np.zeros((n, MAX_NB, 3)),
+        xi_w=np.zeros((n, 8, 3)), x_ref=np.zeros((n, 3)), cell_start=cell_start,
+        cell_un=np.zeros(ncell), cell_ut=np.zeros(ncell), acc_p=np.zeros((n, 12)),
+        cell_wr=np.zeros((ncell, 6)), cell_en=np.zeros((ncell, 4)),
+        planes=np.zeros((ncell, 8, 4)), nb_tmp=np.full((ncell, MAX_NB), -1, dtype=np.int32),
+        xi_tmp=np.zeros((ncell, MAX_NB, 3)), status=np.zeros(ncell, dtype=np.int32),
     )

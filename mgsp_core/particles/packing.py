@@ -76,11 +76,11 @@ def _settle_arrays(prm: np.ndarray, start: np.ndarray, wall_n: np.ndarray, max_t
     prm[P_HH]); returns the settled positions and the simulated time."""
     npk, n, _ = start.shape
     bed = dk.allocate_bed(np.full(npk, n))
-    bed[0][:] = start.reshape(-1, 3)
+    bed.x[:] = start.reshape(-1, 3)
     spacing = 1.0  # cells far apart in the global frame (they never interact anyway)
     cell_pos = np.zeros((npk, 3))
     cell_pos[:, 0] = spacing * np.arange(npk)
-    geom = (cell_pos, np.repeat(wall_n[None], npk, axis=0), np.ones(npk))
+    geom = dk.Geom(cell_pos, np.repeat(wall_n[None], npk, axis=0), np.ones(npk))
     p_ref = np.zeros(3)
     zero6 = np.zeros(6)
     out = np.zeros(6)
@@ -98,7 +98,7 @@ def _settle_arrays(prm: np.ndarray, start: np.ndarray, wall_n: np.ndarray, max_t
         dk.bed_energy(bed, geom, prm, en)
         if t > 0.03 and en[0] + en[1] < ke_rest:
             break
-    return bed[0].reshape(npk, n, 3).copy(), t
+    return bed.x.reshape(npk, n, 3).copy(), t
 
 
 def settle(prm: np.ndarray, wall_n: np.ndarray, n: int, n_packings: int, cell_height_m: float,
