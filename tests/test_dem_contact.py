@@ -175,19 +175,80 @@ def test_oblique_impact_obeys_coulomb_limit(vt, sliding):
         assert 0.0 < jt < 0.8 * mu * jn, f"near-normal impact should stick: {jt} vs {mu * jn}"
 
 
-def test_restitution_calibration_accounts_for_the_clip():
-    # the uncalibrated LIGGGHTS beta gives a higher rebound once the force is clipped at zero
-    e = 0.3
-    b_naive = math.log(e) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
-    assert dem.rebound_ratio(b_naive) > 1.2 * e
-    assert dem.rebound_ratio(dem.damping_beta(e)) == pytest.approx(e, rel=1e-9)
+def _closed_form_beta(e):
+    return math.log(e) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
+
+
+@pytest.mark.parametrize("e", [0.3, 0.6, 0.9])
+def test_unclipped_contact_rebounds_with_the_closed_form_beta(e):
+    # m* d'' + GN d^(1/4) d' + KH d^(3/2) = 0, the force allowed to turn attractive, with the
+    # pair coefficients of contact_parameters and the damping of the closed-form beta (GN is
+    # proportional to -beta), integrated here: the rebound velocity ratio is e
+    from scipy.integrate import solve_ivp
+
+    prm = contact_parameters(Particles(restitution=e), APO, H, 1e-7, 0.0)
+    m_star = 0.5 * prm[dk.P_M]
+    kh = prm[dk.P_KH_PP]
+    gn = prm[dk.P_GN_PP] * _closed_form_beta(e) / damping_beta(e)
+    v0 = 1.0
+
+    def rhs(t, y):
+        d, dd = max(y[0], 0.0), y[1]
+        return [dd, -(kh * d ** 1.5 + gn * d ** 0.25 * dd) / m_star]
+
+    def separated(t, y):
+        return y[0] if t > 0.0 else 1.0
+
+    separated.terminal = True
+    separated.direction = -1
+    t_h = 2.87 * (m_star ** 2 / ((0.75 * kh) ** 2 * v0)) ** 0.2  # Hertz time, KH = 4/3 Y* sqrt(R*)
+    sol = solve_ivp(rhs, [0.0, 10 * t_h], [0.0, v0], method="DOP853", events=separated,
+                    rtol=1e-12, atol=[1e-18, 1e-13], max_step=t_h / 2000)
+    ratio = -sol.y_events[0][0][1] / v0
+    assert ratio == pytest.approx(e, rel=1e-8), f"unclipped rebound ratio {ratio} vs e = {e}"
+
+
+@pytest.mark.parametrize("e", [0.3, 0.6, 0.9])
+def test_restitution_calibration_accounts_for_the_clip(e):
+    # the closed-form beta rebounds higher once the force is clipped at zero (by 32 % at
+    # e = 0.3, 0.2 % at e = 0.9) ...
+    assert rebound_ratio(_closed_form_beta(e)) > 1.002 * e
+    # ... the calibrated beta gives e, measured on a head-on collision through the DEM
+    # kernel: its error in the ratio is first order in the step (about -0.5 dt / t_H at
+    # e = 0.3, less at larger e), so e must be met within dt / t_H, at two steps
+    p = Particles(restitution=e, friction=0.0, wall_friction=0.0)
+    r = 0.5 * p.diameter_m
+    v = 0.5
+    m = p.density_kg_m3 * 4.0 / 3.0 * math.pi * r ** 3
+    ystar = p.youngs_modulus_pa / (2 * (1 - p.poisson_ratio ** 2))
+    t_h = hertz_time(0.5 * m, 0.5 * r, ystar, 2 * v)
+    for n in (100, 1000):
+        dt = t_h / n
+        pos = np.array([[-r - 0.3 * v * dt, 0.0, 0.0], [r + 0.3 * v * dt, 0.0, 0.0]])
+        bed, geom, prm = make_bed(pos, np.array([[v, 0, 0], [-v, 0, 0]]), p, dt)
+        vb, _, va, _, _ = collide(bed, geom, prm)
+        ratio = -(va[1, 0] - va[0, 0]) / (vb[1, 0] - vb[0, 0])
+        assert abs(ratio / e - 1.0) <= dt / t_h, f"dt = t_H/{n}: rebound ratio {ratio} vs e = {e}"
 
 
 def test_time_step_rule():
-    p = Particles()
-    ts = dem.choose_time_step(p, 1.0)
-    assert ts.time_step_s == pytest.approx(0.1 * min(ts.rayleigh_s, ts.hertz_s))
-    assert 0.9e-6 < ts.time_step_s < 1.2e-6
-    assert dem.choose_time_step(dataclasses.replace(p, time_step_s=5e-7)).time_step_s == 5e-7
+    # steel balls of 2 mm: r = 1e-3 m, E = 2e9 Pa, nu = 0.3, rho = 7800 kg/m^3, by hand:
+    # Rayleigh: G = E / (2 (1 + nu)) = 2e9 / 2.6 = 7.692308e8 Pa,
+    #   sqrt(rho / G) = sqrt(1.014e-5) = 3.184337e-3 s/m,
+    #   dt_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766) = 1.000389e-5 / 0.92553 = 1.080882e-5 s
+    # Hertz (two equal spheres): m = rho 4/3 pi r^3 = 3.267256e-5 kg, m* = m/2 = 1.633628e-5 kg,
+    #   R* = r/2 = 5e-4 m, Y* = E / (2 (1 - nu^2)) = 2e9 / 1.82 = 1.098901e9 Pa,
+    #   m*^2 / (R* Y*^2 v) = 2.668741e-10 / (5e-4 x 1.207584e18 x v) = 4.419969e-25 / v [s^5],
+    #   t_H = 2.87 (4.419969e-25 / v)^(1/5) = 2.87 x 1.346120e-5 = 3.863365e-5 s at v = 1 m/s,
+    #   3.863365e-5 / 1000^(1/5) = 3.863365e-5 / 3.981072 = 9.704334e-6 s at v = 1000 m/s
+    p = Particles(diameter_m=0.002, density_kg_m3=7800.0, youngs_modulus_pa=2e9, poisson_ratio=0.3)
+    ts = choose_time_step(p, 1.0)
+    assert ts.rayleigh_s == pytest.approx(1.080882e-5, rel=1e-6)
+    assert ts.hertz_s == pytest.approx(3.863365e-5, rel=1e-6)
+    assert ts.time_step_s == pytest.approx(1.080882e-6, rel=1e-6)  # 0.1 dt_R, the shorter
+    fast = choose_time_step(p, 1000.0)
+    assert fast.hertz_s == pytest.approx(9.704334e-6, rel=1e-6)
+    assert fast.time_step_s == pytest.approx(9.704334e-7, rel=1e-6)  # 0.1 t_H, now the shorter
+    assert choose_time_step(dataclasses.replace(p, time_step_s=5e-7)).time_step_s == 5e-7
     with pytest.raises(InputError, match="particles.time_step_s"):
-        dem.choose_time_step(dataclasses.replace(p, time_step_s=1e-4))
+        choose_time_step(dataclasses.replace(p, time_step_s=1e-4))
