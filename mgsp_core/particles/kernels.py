@@ -153,11 +153,9 @@ def _cell_planes(c, geom, prm, p_ref, u, planes):
 
 
 @njit(cache=True)
-def _rebuild(c, s0, s1, bed, rc2, dcx, dcy, dcz):
+def _rebuild(c, s0, s1, x, nb, nb_n, xi_p, x_ref, nb_tmp, xi_tmp, status, rc2, dcx, dcy, dcz):
     """Verlet list of cell c (pairs j > i closer than sqrt(rc2) [m]), carrying the tangential
     histories over; the cell displaced by dc [m]."""
-    x, nb, nb_n, xi_p, x_ref = bed.x, bed.nb, bed.nb_n, bed.xi_p, bed.x_ref
-    nb_tmp, xi_tmp, status = bed.nb_tmp, bed.xi_tmp, bed.status
     for i in range(s0, s1):
         cnt = 0
         for j in range(i + 1, s1):
@@ -238,61 +236,15 @@ def _coefficients(prm, base):
     return prm[base], prm[base + 1], prm[base + 2], prm[base + 3], prm[base + 4], prm[base + 5]
 
 
+# The per-contact helpers that write arrays (_load, _couple) are branch-free: numba's
+# inlining of a function with array arguments and branches leaves reference counting in
+# the contact loops (about a quarter slower).
 @njit(cache=True, inline="always")
-def _load(bed, k, fx, fy, fz, fdx, fdy, fdz, ftx, fty, ftz, tx, ty, tz):
-    """Add a contact's load to particle k: force F [N] to f, torque t [N m] to tq, and to
-    acc_p its normal damping force fd, tangential force ft [N] and torque t."""
-    f, tq, acc_p = bed.f, bed.tq, bed.acc_p
-    f[k, 0] += fx
-    f[k, 1] += fy
-    f[k, 2] += fz
-    tq[k, 0] += tx
-    tq[k, 1] += ty
-    tq[k, 2] += tz
-    acc_p[k, 0] += fdx
-    acc_p[k, 1] += fdy
-    acc_p[k, 2] += fdz
-    acc_p[k, 3] += ftx
-    acc_p[k, 4] += fty
-    acc_p[k, 5] += ftz
-    acc_p[k, 6] += tx
-    acc_p[k, 7] += ty
-    acc_p[k, 8] += tz
-
-
-@njit(cache=True, inline="always")
-def _couple(bed, k, mx, my, mz):
-    """Add a rolling couple m [N m] to particle k's torque tq and to acc_p."""
-    tq, acc_p = bed.tq, bed.acc_p
-    tq[k, 0] += mx
-    tq[k, 1] += my
-    tq[k, 2] += mz
-    acc_p[k, 9] += mx
-    acc_p[k, 10] += my
-    acc_p[k, 11] += mz
-
-
-@njit(cache=True, inline="always")
-def _contact(bed, i, j, delta, nx, ny, nz, cl, vrx, vry, vrz, wrx, wry, wrz, hist, h, cf, dt):
-    """One contact of particle i with particle j > i, or with a wall when j < 0.
-
-    Overlap delta [m], unit normal n (towards i), lever arm cl from i's centre to the
-    contact point [m], velocity vr of i's contact point relative to the other body [m/s],
-    angular velocity wr of i relative to it [rad/s], tangential history ``hist[i, h]`` [m]
-    (updated), coefficients cf (:func:`_coefficients`), time step dt [s].  Loads particle i
-    with the contact force (:func:`_hertz_mindlin`), its torque and the rolling couple
-    -mr wr, mr = mu_r R* F_el / |wr| (CDT), and particle j with their reactions
-    (:func:`_load`, :func:`_couple`).  Returns (normal elastic energy [J], tangential spring
-    energy [J], F on i (3) [N], damping part of F_n [N], F_t (3) [N], mr [N m s/rad],
-    whether the rolling couple acts).
-    """
-    kh, gn, stc, gtc, mu, mur = cf
-    fn, fel, fdn, ftx, fty, ftz, px, py, pz, e_t = _hertz_mindlin(
-        delta, nx, ny, nz, vrx, vry, vrz, hist[i, h, 0], hist[i, h, 1], hist[i, h, 2],
-        kh, gn, stc, gtc, mu, dt)
-    hist[i, h, 0] = px
-    hist[i, h, 1] = py
-    hist[i, h, 2] = pz
+def _load(f, tq, acc_p, k, fn, fdn, nx, ny, nz, ftx, fty, ftz, cl):
+    """Load particle k with a contact force: normal fn n [N] (n the unit normal towards k,
+    fdn [N] its damping part) plus tangential ft [N], acting at ``x_k - cl n`` [m].  Adds the
+    force and its torque to f and tq, and to ``acc_p[k]`` the damping force fdn n, ft and the
+    torque.  Returns the force (3) [N]."""
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
@@ -300,36 +252,55 @@ def _contact(bed, i, j, delta, nx, ny, nz, cl, vrx, vry, vrz, wrx, wry, wrz, his
     tx = -cl * cx
     ty = -cl * cy
     tz = -cl * cz
-    fdx = fdn * nx
-    fdy = fdn * ny
-    fdz = fdn * nz
-    _load(bed, i, fx, fy, fz, fdx, fdy, fdz, ftx, fty, ftz, tx, ty, tz)
-    if j >= 0:  # the reaction: opposite force, same torque (the lever arm is opposite too)
-        _load(bed, j, -fx, -fy, -fz, -fdx, -fdy, -fdz, -ftx, -fty, -ftz, tx, ty, tz)
-    mr = 0.0
-    rolling = False
-    if mur > 0.0:
-        wm = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
-        if wm > 0.0:
-            rolling = True
-            mr = mur * fel / wm
-            mx = mr * wrx
-            my = mr * wry
-            mz = mr * wrz
-            _couple(bed, i, -mx, -my, -mz)
-            if j >= 0:
-                _couple(bed, j, mx, my, mz)
-    return 0.4 * fel * delta, e_t, fx, fy, fz, fdn, ftx, fty, ftz, mr, rolling
+    f[k, 0] += fx
+    f[k, 1] += fy
+    f[k, 2] += fz
+    tq[k, 0] += tx
+    tq[k, 1] += ty
+    tq[k, 2] += tz
+    acc_p[k, 0] += fdn * nx
+    acc_p[k, 1] += fdn * ny
+    acc_p[k, 2] += fdn * nz
+    acc_p[k, 3] += ftx
+    acc_p[k, 4] += fty
+    acc_p[k, 5] += ftz
+    acc_p[k, 6] += tx
+    acc_p[k, 7] += ty
+    acc_p[k, 8] += tz
+    return fx, fy, fz
 
 
 @njit(cache=True, inline="always")
-def _kick_drift(s0, s1, bed, prm, dcx, dcy, dcz):
+def _rolling(mur, fel, wrx, wry, wrz):
+    """CDT rolling resistance: the couple -mr wr on a particle turning at wr [rad/s] relative to
+    the body it touches, mr = mu_r R* F_el / |wr| [N m s/rad] (mur = mu_r R* [m], F_el the
+    elastic normal force [N]).  Returns (whether a couple acts, mr)."""
+    if mur > 0.0:
+        wm = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
+        if wm > 0.0:
+            return True, mur * fel / wm
+    return False, 0.0
+
+
+@njit(cache=True, inline="always")
+def _couple(tq, acc_p, k, mr, wrx, wry, wrz):
+    """Load particle k with the rolling couple -mr wr [N m] (see :func:`_rolling`): to tq and
+    ``acc_p[k]``."""
+    tq[k, 0] -= mr * wrx
+    tq[k, 1] -= mr * wry
+    tq[k, 2] -= mr * wrz
+    acc_p[k, 9] -= mr * wrx
+    acc_p[k, 10] -= mr * wry
+    acc_p[k, 11] -= mr * wrz
+
+
+@njit(cache=True, inline="always")
+def _kick_drift(s0, s1, x, v, w, f, tq, x_ref, prm, dcx, dcy, dcz):
     """First half kick (v, w from f, tq) and drift (x) of particles s0:s1 over the time step.
 
     Returns whether one of them moved more than half the skin relative to the cell (displaced
     by dc [m]) since the Verlet list was built.
     """
-    x, v, w, f, tq, x_ref = bed.x, bed.v, bed.w, bed.f, bed.tq, bed.x_ref
     dt = prm[P_DT]
     skin = prm[P_SKIN]
     hm = 0.5 * dt / prm[P_M]
@@ -352,9 +323,8 @@ def _kick_drift(s0, s1, bed, prm, dcx, dcy, dcz):
 
 
 @njit(cache=True, inline="always")
-def _clear_loads(s0, s1, bed, prm):
+def _clear_loads(s0, s1, f, tq, acc_p, prm):
     """Particles s0:s1: force = weight [N], torque and power accumulators zero."""
-    f, tq, acc_p = bed.f, bed.tq, bed.acc_p
     m = prm[P_M]
     g = prm[P_G]
     for i in range(s0, s1):
@@ -368,13 +338,14 @@ def _clear_loads(s0, s1, bed, prm):
 
 
 @njit(cache=True, inline="always")
-def _pair_contacts(s0, s1, bed, prm):
-    """Contacts of the Verlet pairs among particles s0:s1 (:func:`_contact`); the history of
-    a pair apart is reset.  Returns their (normal elastic, tangential spring) energy [J]."""
-    x, v, w, nb, nb_n, xi_p = bed.x, bed.v, bed.w, bed.nb, bed.nb_n, bed.xi_p
+def _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, nb, nb_n, xi_p, prm):
+    """Contacts of the Verlet pairs among particles s0:s1: the force law of
+    :func:`_hertz_mindlin` and :func:`_rolling`, loaded on both particles by :func:`_load` and
+    :func:`_couple`; the history of a pair apart is reset.  Returns their (normal elastic,
+    tangential spring) energy [J]."""
     r = prm[P_R]
     dt = prm[P_DT]
-    cf = _coefficients(prm, P_KH_PP)
+    kh, gn, stc, gtc, mu, mur = _coefficients(prm, P_KH_PP)
     d2max = 4.0 * r * r
     un = 0.0
     ut = 0.0
@@ -404,18 +375,33 @@ def _pair_contacts(s0, s1, bed, prm):
             vrx = v[i, 0] - v[j, 0] - cl * qx
             vry = v[i, 1] - v[j, 1] - cl * qy
             vrz = v[i, 2] - v[j, 2] - cl * qz
-            e_n, e_t, _, _, _, _, _, _, _, _, _ = _contact(
-                bed, i, j, delta, nx, ny, nz, cl, vrx, vry, vrz, w[i, 0] - w[j, 0],
-                w[i, 1] - w[j, 1], w[i, 2] - w[j, 2], xi_p, s, cf, dt)
-            un += e_n
+            fn, fel, fdn, ftx, fty, ftz, px, py, pz, e_t = _hertz_mindlin(
+                delta, nx, ny, nz, vrx, vry, vrz, xi_p[i, s, 0], xi_p[i, s, 1], xi_p[i, s, 2],
+                kh, gn, stc, gtc, mu, dt)
+            un += 0.4 * fel * delta
+            xi_p[i, s, 0] = px
+            xi_p[i, s, 1] = py
+            xi_p[i, s, 2] = pz
             ut += e_t
+            # on i, and the reaction on j: the same law seen from j (normal -n, force -F_t)
+            _load(f, tq, acc_p, i, fn, fdn, nx, ny, nz, ftx, fty, ftz, cl)
+            _load(f, tq, acc_p, j, fn, fdn, -nx, -ny, -nz, -ftx, -fty, -ftz, cl)
+            wrx = w[i, 0] - w[j, 0]
+            wry = w[i, 1] - w[j, 1]
+            wrz = w[i, 2] - w[j, 2]
+            rolls, mr = _rolling(mur, fel, wrx, wry, wrz)
+            if rolls:
+                _couple(tq, acc_p, i, mr, wrx, wry, wrz)
+                _couple(tq, acc_p, j, mr, -wrx, -wry, -wrz)
     return un, ut
 
 
 @njit(cache=True, inline="always")
-def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
-    """Contacts of particles s0:s1 with the walls, floor and ceiling of cell c (``planes[c]``)
-    (:func:`_contact`); the history of a wall apart is reset.
+def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm, vcx, vcy, vcz,
+                   ox, oy, oz, un, ut):
+    """Contacts of particles s0:s1 with the walls, floor and ceiling of cell c (``planes[c]``),
+    as in :func:`_pair_contacts` (the walls of the particle material); the history of a wall
+    apart is reset.
 
     The walls move rigidly: velocity vc [m/s] at the cell-frame origin, angular velocity o
     [rad/s].  Writes the particles' wrench on the walls into ``cell_wr[c]`` [N, N m] (about
@@ -423,10 +409,9 @@ def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
     returns (un, ut, power of the walls on the particles [W], wall-side parts of the
     normal, tangential and rolling dissipation powers [W]).
     """
-    x, v, w, xi_w, planes = bed.x, bed.v, bed.w, bed.xi_w, bed.planes
     r = prm[P_R]
     dt = prm[P_DT]
-    cf = _coefficients(prm, P_KH_PW)
+    kh, gn, stc, gtc, mu, mur = _coefficients(prm, P_KH_PW)
     win = 0.0
     dn_w = 0.0
     wt_w = 0.0
@@ -464,13 +449,15 @@ def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
             vrx = v[i, 0] - cl * qx - vwx
             vry = v[i, 1] - cl * qy - vwy
             vrz = v[i, 2] - cl * qz - vwz
-            wrx = w[i, 0] - ox
-            wry = w[i, 1] - oy
-            wrz = w[i, 2] - oz
-            e_n, e_t, fx, fy, fz, fdn, ftx, fty, ftz, mr, rolling = _contact(
-                bed, i, -1, delta, nx, ny, nz, cl, vrx, vry, vrz, wrx, wry, wrz, xi_w, k, cf, dt)
-            un += e_n
+            fn, fel, fdn, ftx, fty, ftz, px, py, pz, e_t = _hertz_mindlin(
+                delta, nx, ny, nz, vrx, vry, vrz, xi_w[i, k, 0], xi_w[i, k, 1], xi_w[i, k, 2],
+                kh, gn, stc, gtc, mu, dt)
+            un += 0.4 * fel * delta
+            xi_w[i, k, 0] = px
+            xi_w[i, k, 1] = py
+            xi_w[i, k, 2] = pz
             ut += e_t
+            fx, fy, fz = _load(f, tq, acc_p, i, fn, fdn, nx, ny, nz, ftx, fty, ftz, cl)
             win += fx * vwx + fy * vwy + fz * vwz
             dn_w += fdn * (nx * vwx + ny * vwy + nz * vwz)
             wt_w += ftx * vwx + fty * vwy + ftz * vwz
@@ -482,7 +469,12 @@ def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
             mwx -= bx
             mwy -= by
             mwz -= bz
-            if rolling:
+            wrx = w[i, 0] - ox
+            wry = w[i, 1] - oy
+            wrz = w[i, 2] - oz
+            rolls, mr = _rolling(mur, fel, wrx, wry, wrz)
+            if rolls:
+                _couple(tq, acc_p, i, mr, wrx, wry, wrz)
                 # the couple on the particle does work through the wall's rotation
                 pw = -mr * (wrx * ox + wry * oy + wrz * oz)
                 win += pw
@@ -490,7 +482,6 @@ def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
                 mwx += mr * wrx
                 mwy += mr * wry
                 mwz += mr * wrz
-    cell_wr = bed.cell_wr
     cell_wr[c, 0] = fwx
     cell_wr[c, 1] = fwy
     cell_wr[c, 2] = fwz
@@ -501,13 +492,13 @@ def _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz, ox, oy, oz, un, ut):
 
 
 @njit(cache=True, inline="always")
-def _kick_and_ledger(c, s0, s1, bed, prm, win, dn_w, wt_w, dr_w, ut):
+def _kick_and_ledger(c, s0, s1, v, w, f, tq, acc_p, cell_en, cell_ut, prm, win, dn_w, wt_w, dr_w,
+                     ut):
     """Second half kick of particles s0:s1, then the step's energy increments of cell c into
     ``cell_en[c]`` [J]: the particle-side powers taken with the synchronous velocities
     (exact regrouped trapezoid) plus the wall-side powers win, dn_w, wt_w, dr_w [W] of
     :func:`_wall_contacts`; the tangential part less the change of spring energy (ut, the
     new one [J], against ``cell_ut[c]``)."""
-    v, w, f, tq, acc_p, cell_en = bed.v, bed.w, bed.f, bed.tq, bed.acc_p, bed.cell_en
     dt = prm[P_DT]
     hm = 0.5 * dt / prm[P_M]
     hi = 0.5 * dt / prm[P_I]
@@ -525,7 +516,7 @@ def _kick_and_ledger(c, s0, s1, bed, prm, win, dn_w, wt_w, dr_w, ut):
     cell_en[c, A_WORK] = win * dt
     cell_en[c, A_DN] = (dn_w - pdn) * dt
     # tangential: minus the work on the relative motion, less the spring energy stored
-    cell_en[c, A_DT] = (wt_w - pwt) * dt - (ut - bed.cell_ut[c])
+    cell_en[c, A_DT] = (wt_w - pwt) * dt - (ut - cell_ut[c])
     cell_en[c, A_DR] = (dr_w - pdr) * dt
 
 
@@ -537,17 +528,20 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
     Writes the cell's wall wrench ``cell_wr[c]``, its energy increments ``cell_en[c]``
     (zero when not advancing) and its elastic energies ``cell_un[c]``, ``cell_ut[c]``.
     """
+    x, v, w, f, tq, acc_p = bed.x, bed.v, bed.w, bed.f, bed.tq, bed.acc_p
+    cell_un, cell_ut, cell_wr, cell_en, planes = (bed.cell_un, bed.cell_ut, bed.cell_wr,
+                                                  bed.cell_en, bed.planes)
+    cell_pos = geom.cell_pos
     s0 = bed.cell_start[c]
     s1 = bed.cell_start[c + 1]
     for k in range(6):
-        bed.cell_wr[c, k] = 0.0
+        cell_wr[c, k] = 0.0
     for k in range(4):
-        bed.cell_en[c, k] = 0.0
+        cell_en[c, k] = 0.0
     if s1 == s0:
         return
-    dcx, dcy, dcz = _cell_planes(c, geom, prm, p_ref, u, bed.planes)
+    dcx, dcy, dcz = _cell_planes(c, geom, prm, p_ref, u, planes)
     # velocity of the cell-frame origin and angular velocity of the walls
-    cell_pos = geom.cell_pos
     ox, oy, oz = ud[3], ud[4], ud[5]
     ex, ey, ez = _cross(ox, oy, oz, cell_pos[c, 0] - p_ref[0], cell_pos[c, 1] - p_ref[1],
                         cell_pos[c, 2] - p_ref[2])
@@ -555,20 +549,23 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
     vcy = ud[1] + ey
     vcz = ud[2] + ez
     if advance:
-        need = _kick_drift(s0, s1, bed, prm, dcx, dcy, dcz)
+        need = _kick_drift(s0, s1, x, v, w, f, tq, bed.x_ref, prm, dcx, dcy, dcz)
     else:
         need = True
     if need:
         rc = 2.0 * prm[P_R] + prm[P_SKIN]
-        _rebuild(c, s0, s1, bed, rc * rc, dcx, dcy, dcz)
-    _clear_loads(s0, s1, bed, prm)
-    un, ut = _pair_contacts(s0, s1, bed, prm)
-    un, ut, win, dn_w, wt_w, dr_w = _wall_contacts(c, s0, s1, bed, prm, vcx, vcy, vcz,
+        _rebuild(c, s0, s1, x, bed.nb, bed.nb_n, bed.xi_p, bed.x_ref, bed.nb_tmp, bed.xi_tmp,
+                 bed.status, rc * rc, dcx, dcy, dcz)
+    _clear_loads(s0, s1, f, tq, acc_p, prm)
+    un, ut = _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, bed.nb, bed.nb_n, bed.xi_p, prm)
+    un, ut, win, dn_w, wt_w, dr_w = _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, bed.xi_w,
+                                                   planes, cell_wr, prm, vcx, vcy, vcz,
                                                    ox, oy, oz, un, ut)
     if advance:
-        _kick_and_ledger(c, s0, s1, bed, prm, win, dn_w, wt_w, dr_w, ut)
-    bed.cell_un[c] = un
-    bed.cell_ut[c] = ut
+        _kick_and_ledger(c, s0, s1, v, w, f, tq, acc_p, cell_en, cell_ut, prm, win, dn_w, wt_w,
+                         dr_w, ut)
+    cell_un[c] = un
+    cell_ut[c] = ut
 
 
 #: beds with fewer particles than this (or a single cell) are stepped on one thread: a
