@@ -49,3 +49,19 @@ def fit(t, y, f_hz):
     w = 2 * math.pi * f_hz
     c = np.linalg.lstsq(np.column_stack([np.sin(w * t), np.cos(w * t)]), y, rcond=None)[0]
     return np.hypot(*c), math.atan2(c[1], c[0])
+
+
+def assert_close(actual, expected, *, rtol=0.0, atol=0.0, quantity):
+    """assert_allclose whose failure message names the quantity."""
+    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol,
+                               err_msg=f"{quantity} differs from its reference")
+
+
+def central_difference(values, dt):
+    """Second-order central difference of samples, shape (n - 2,)."""
+    return (values[2:] - values[:-2]) / (2.0 * dt)
+
+
+def second_difference(values, dt):
+    """Second-order central second difference of samples, shape (n - 2,)."""
+    return (values[2:] - 2.0 * values[1:-1] + values[:-2]) / dt**2

@@ -6,18 +6,9 @@ import control
 import numpy as np
 import pytest
 
-from harness.excitation import taper
+from conftest import fit, tapered_sine
 from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 from mgsp_core.structure.linear import displacement_system
-
-
-def tapered_sine(f_hz, amp, t_end, h, t_ramp=0.5):
-    """Base displacement, velocity and acceleration (n+1,) of a C2-tapered sine."""
-    t = np.arange(int(round(t_end / h)) + 1) * h
-    w = 2 * math.pi * f_hz
-    g, dg, d2g = taper(t, t_end, t_ramp)
-    s, c = np.sin(w * t), np.cos(w * t)
-    return t, amp * g * s, amp * (dg * s + g * w * c), amp * (d2g * s + 2 * dg * w * c - g * w * w * s)
 
 
 def run(sim, h, x, v, a, axis, out_index):
@@ -27,12 +18,6 @@ def run(sim, h, x, v, a, axis, out_index):
         inp[0, axis], inp[1, axis], inp[2, axis] = x[k], v[k], a[k]
         y[k] = sim.step(h, inp)[out_index]
     return y
-
-
-def fit(t, y, f_hz):
-    w = 2 * math.pi * f_hz
-    c = np.linalg.lstsq(np.column_stack([np.sin(w * t), np.cos(w * t)]), y, rcond=None)[0]
-    return np.hypot(*c), math.atan2(c[1], c[0])
 
 
 @pytest.fixture(scope="module")

@@ -7,22 +7,7 @@ from scipy import signal
 
 from harness import excitation as ex
 from mgsp_core.validation import InputError
-
-
-def assert_close(actual, expected, *, rtol=0.0, atol=0.0, quantity):
-    """assert_allclose whose failure message names the quantity."""
-    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol,
-                               err_msg=f"{quantity} differs from its reference")
-
-
-def central_difference(values, dt):
-    """Second-order central difference of samples, shape (n - 2,)."""
-    return (values[2:] - values[:-2]) / (2.0 * dt)
-
-
-def second_difference(values, dt):
-    """Second-order central second difference of samples, shape (n - 2,)."""
-    return (values[2:] - 2.0 * values[1:-1] + values[:-2]) / dt**2
+from conftest import assert_close, central_difference, second_difference
 
 
 T = np.linspace(0.0, 2.0, 20001)

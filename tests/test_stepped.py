@@ -11,6 +11,7 @@ from scipy import signal
 from harness.frf import stepped_sine_frf
 from harness.stepped import DwellRule, measure_stepped, stepped_sine, window_statistics
 from mgsp_core.validation import InputError
+from conftest import assert_close, central_difference, second_difference
 
 DT = 1e-4
 F_N, ZETA = 30.0, 0.02
@@ -73,22 +74,6 @@ def fixed(n_steps, settle_cycles, measure_cycles, ramp_cycles, transition_s=0.05
     """A fixed-dwell rule with the same cycle counts at every step."""
     return DwellRule(np.full(n_steps, settle_cycles), np.full(n_steps, measure_cycles), transition_s,
                      ramp_cycles)
-
-
-def assert_close(actual, expected, *, rtol=0.0, atol=0.0, quantity):
-    """assert_allclose whose failure message names the quantity."""
-    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol,
-                               err_msg=f"{quantity} differs from its reference")
-
-
-def central_difference(values, dt):
-    """Second-order central difference of samples, shape (n - 2,)."""
-    return (values[2:] - values[:-2]) / (2.0 * dt)
-
-
-def second_difference(values, dt):
-    """Second-order central second difference of samples, shape (n - 2,)."""
-    return (values[2:] - 2.0 * values[1:-1] + values[:-2]) / dt**2
 
 
 # ---------------------------------------------------------------- the fixed-dwell signal
