@@ -28,9 +28,9 @@ import time
 import numpy as np
 from numba import njit
 
-from mgsp_core.particles import kernels as dk
 from mgsp_core.config import default_design
 from mgsp_core.coupled.simulator import CoupledSimulator
+from mgsp_core.particles import kernels as dk
 
 AMP_M = 2e-5  # base z amplitude [m] (set by --amplitude)
 FREQ_HZ = 60.0  # base z frequency [Hz] (set by --frequency)

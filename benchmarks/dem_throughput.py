@@ -31,10 +31,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from mgsp_core.config import default_design  # noqa: E402
 from mgsp_core.particles import kernels as dk  # noqa: E402
 from mgsp_core.particles.bed import damping_beta, patch_bed  # noqa: E402
 from mgsp_core.particles.cell_experiment import shake  # noqa: E402
-from mgsp_core.config import default_design  # noqa: E402
 
 AMP = 1e-3
 FREQ = 30.0

@@ -51,12 +51,19 @@ _stable_package_path()
 
 import numpy as np  # noqa: E402
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String  # noqa: E402
-from pythonfmu.enums import Fmi2Status  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
+from pythonfmu.enums import Fmi2Status  # noqa: E402
 
 from mgsp_core.config import default_design  # noqa: E402
-from mgsp_core.interface import (BASE_INPUTS, CONFIG_FILE, PARAMETERS, PAYLOAD_OUTPUTS,  # noqa: E402
-                                 REACTION_OUTPUTS, design_from_parameters, unit_of)
+from mgsp_core.interface import (  # noqa: E402
+    BASE_INPUTS,
+    CONFIG_FILE,
+    PARAMETERS,
+    PAYLOAD_OUTPUTS,
+    REACTION_OUTPUTS,
+    design_from_parameters,
+    unit_of,
+)
 
 _OUT = PAYLOAD_OUTPUTS + REACTION_OUTPUTS
 

@@ -26,7 +26,6 @@ import numpy as np
 from mgsp_core import cache
 from mgsp_core.interface import AXES
 
-
 __all__ = ["FmuMaster", "RunRecord", "base_motion_input", "ensure_fmu",
            "source_digest"]
 

@@ -24,8 +24,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS, design_from_parameters
-from mgsp_core.validation import (InputError, check_choice, check_integer, check_non_negative, check_positive,
-                                  check_range, fail)
+from mgsp_core.validation import (
+    InputError,
+    check_choice,
+    check_integer,
+    check_non_negative,
+    check_positive,
+    check_range,
+    fail,
+)
 
 #: FMU parameters a sweep may set or grid over (name -> type): the FMU's own, less the fill
 #: fraction (a sweep dimension of its own)

@@ -20,7 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from mgsp_core.validation import InputError, check_integer, check_non_negative, check_positive, check_range, fail
+from mgsp_core.validation import (
+    InputError,
+    check_integer,
+    check_non_negative,
+    check_positive,
+    check_range,
+    fail,
+)
 
 __all__ = [
     "Payload",

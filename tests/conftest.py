@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from harness.excitation import taper
-
 from mgsp_core.config import Leg, default_design
 from mgsp_core.structure.modal import reduced_model
 

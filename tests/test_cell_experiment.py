@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from mgsp_core.config import Particles
+from mgsp_core.particles import honeycomb
 from mgsp_core.particles import kernels as dk
 from mgsp_core.particles.bed import bed_from_design, patch_bed
-from mgsp_core.particles import honeycomb
 from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment, shake
-from mgsp_core.config import Particles
 from mgsp_core.validation import InputError
 
 

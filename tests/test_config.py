@@ -4,8 +4,14 @@ import dataclasses
 
 import pytest
 
-from mgsp_core.config import (Payload, default_design, design_from_dict, design_to_dict,
-                              load_design, save_design)
+from mgsp_core.config import (
+    Payload,
+    default_design,
+    design_from_dict,
+    design_to_dict,
+    load_design,
+    save_design,
+)
 from mgsp_core.validation import InputError
 
 

@@ -5,8 +5,8 @@ import math
 import control
 import numpy as np
 import pytest
-
 from conftest import fit, tapered_sine
+
 from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 from mgsp_core.structure.linear import displacement_system
 

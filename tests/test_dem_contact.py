@@ -7,11 +7,16 @@ import numpy as np
 import pytest
 from numba import njit
 
-from mgsp_core.particles import kernels as dk
-from mgsp_core.particles.bed import (choose_time_step, contact_parameters, damping_beta,
-                                     hertz_time, rebound_ratio)
-from mgsp_core.particles import honeycomb
 from mgsp_core.config import Particles
+from mgsp_core.particles import honeycomb
+from mgsp_core.particles import kernels as dk
+from mgsp_core.particles.bed import (
+    choose_time_step,
+    contact_parameters,
+    damping_beta,
+    hertz_time,
+    rebound_ratio,
+)
 from mgsp_core.validation import InputError
 
 APO = 0.0047371  # inner apothem of the default cell [m]

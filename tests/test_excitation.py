@@ -3,12 +3,11 @@
 
 import numpy as np
 import pytest
+from conftest import assert_close, central_difference, second_difference
 from scipy import signal
 
 from harness import excitation as ex
 from mgsp_core.validation import InputError
-from conftest import assert_close, central_difference, second_difference
-
 
 T = np.linspace(0.0, 2.0, 20001)
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
+from conftest import fit, tapered_sine
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
@@ -22,7 +23,6 @@ from harness.excitation import linear_sweep
 from harness.frf import WelchSettings, estimate_frf
 from mgsp_core.interface import AXES
 from mgsp_core.structure.linear import displacement_system
-from conftest import fit, tapered_sine
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.fmu

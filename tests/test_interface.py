@@ -6,8 +6,14 @@ import sys
 import pytest
 
 from harness.cli import main
-from mgsp_core.interface import (BASE_INPUTS, PARAMETERS, PAYLOAD_OUTPUTS, REACTION_OUTPUTS,
-                                 design_from_parameters, unit_of)
+from mgsp_core.interface import (
+    BASE_INPUTS,
+    PARAMETERS,
+    PAYLOAD_OUTPUTS,
+    REACTION_OUTPUTS,
+    design_from_parameters,
+    unit_of,
+)
 from mgsp_core.validation import InputError
 
 

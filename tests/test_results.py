@@ -8,8 +8,18 @@ import pytest
 
 from harness.figures import figure_data, paper_figures, plot_pair
 from harness.presets import SweepSettings
-from harness.results import (LABEL, PAPER_FIGURE, PAPER_PAIRS, PAPER_PEAKS, UFF58_ONE_POINT_NOTE, assemble,
-                             peak_amplification, read_netcdf, summary_table, write_all)
+from harness.results import (
+    LABEL,
+    PAPER_FIGURE,
+    PAPER_PAIRS,
+    PAPER_PEAKS,
+    UFF58_ONE_POINT_NOTE,
+    assemble,
+    peak_amplification,
+    read_netcdf,
+    summary_table,
+    write_all,
+)
 from harness.sweep import cases
 from mgsp_core.interface import AXES
 

@@ -6,12 +6,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import assert_close, central_difference, second_difference
 from scipy import signal
 
 from harness.frf import stepped_sine_frf
 from harness.stepped import DwellRule, measure_stepped, stepped_sine, window_statistics
 from mgsp_core.validation import InputError
-from conftest import assert_close, central_difference, second_difference
 
 DT = 1e-4
 F_N, ZETA = 30.0, 0.02

@@ -5,15 +5,27 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import light_legs
+
 from mgsp_core.config import Geometry, LegGroup
 from mgsp_core.structure.fem import build_fe_model, leg_sections
-from mgsp_core.structure.geometry import (closed_form_stiffness, dii, ideal_stiffness, joint_points, leg_vectors,
-                                natural_frequencies_hz, suspended_body)
+from mgsp_core.structure.geometry import (
+    closed_form_stiffness,
+    dii,
+    ideal_stiffness,
+    joint_points,
+    leg_vectors,
+    natural_frequencies_hz,
+    suspended_body,
+)
 from mgsp_core.structure.isotropy import condensed_matrices, solve_design
-from mgsp_core.structure.linear import (base_motion_system, displacement_system, frequency_response,
-                              modal_transmissibility, transmissibility)
+from mgsp_core.structure.linear import (
+    base_motion_system,
+    displacement_system,
+    frequency_response,
+    modal_transmissibility,
+    transmissibility,
+)
 from mgsp_core.structure.modal import reduced_model
 
 G = 9.80665

@@ -12,12 +12,10 @@ import pytest
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
-from harness.presets import (PAPER, QUICK, SweepSettings, apply_overrides,
-                             load_toml, parse_assignment)
+from harness.presets import PAPER, QUICK, SweepSettings, apply_overrides, load_toml, parse_assignment
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.sweep import cases, run_sweep
 from mgsp_core.interface import AXES
-
 
 #: two tiny zero-fill cases (coarse step, short sweep) for the resume and cluster tests
 TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.0, f_end=100.0,

@@ -12,8 +12,16 @@ import sys
 import time
 from pathlib import Path
 
-from harness.presets import ESTIMATORS, EXCITATIONS, FMU_PARAMETERS, PRESETS, \
-    apply_overrides, load_toml, parse_assignment, preset
+from harness.presets import (
+    ESTIMATORS,
+    EXCITATIONS,
+    FMU_PARAMETERS,
+    PRESETS,
+    apply_overrides,
+    load_toml,
+    parse_assignment,
+    preset,
+)
 from mgsp_core.interface import AXES
 
 __all__ = ["add_parser", "add_settings_arguments", "run", "settings_from_args"]

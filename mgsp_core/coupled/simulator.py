@@ -20,12 +20,13 @@ particle energy kinetic plus gravitational plus contact-elastic.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
-from mgsp_core.coupled import kernels as ck
-from mgsp_core.particles import kernels as dk
 from mgsp_core.config import Design
+from mgsp_core.coupled import kernels as ck
 from mgsp_core.interface import AXES
+from mgsp_core.particles import kernels as dk
 from mgsp_core.structure.modal import ReducedModel, reduced_model
 from mgsp_core.validation import InputError
 

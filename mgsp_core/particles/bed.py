@@ -28,10 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from mgsp_core import cache
-from mgsp_core.particles import kernels as dk
-from mgsp_core.particles import honeycomb
-from mgsp_core.particles import packing
 from mgsp_core.config import Design, Particles, TopPlatform
+from mgsp_core.particles import honeycomb, packing
+from mgsp_core.particles import kernels as dk
 from mgsp_core.validation import InputError
 
 __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "contact_parameters",

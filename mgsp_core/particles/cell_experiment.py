@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mgsp_core.config import Design
+from mgsp_core.particles import honeycomb
 from mgsp_core.particles import kernels as dk
 from mgsp_core.particles.bed import ParticleBed, patch_bed
-from mgsp_core.particles import honeycomb
-from mgsp_core.config import Design
 from mgsp_core.validation import InputError
 
 __all__ = ["CellExperiment", "CellResult", "run_cell_experiment"]

@@ -17,9 +17,9 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from mgsp_core.config import Design, Geometry, LegGroup
-from mgsp_core.validation import InputError
 from mgsp_core.structure.fem import build_fe_model
 from mgsp_core.structure.geometry import ideal_stiffness, point_map, suspended_body
+from mgsp_core.validation import InputError
 
 __all__ = ["isotropy_residual", "condensed_matrices", "solve_design"]
 

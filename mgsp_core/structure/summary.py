@@ -9,10 +9,18 @@ import numpy as np
 from scipy.linalg import eigh
 
 from mgsp_core.config import Design, design_to_dict
-from mgsp_core.structure.geometry import (RigidBody, dii, joint_points, leg_axial_stiffness, natural_frequencies_hz,
-                       payload_body, point_map, suspended_body)
-from mgsp_core.structure.isotropy import condensed_matrices
 from mgsp_core.interface import AXES
+from mgsp_core.structure.geometry import (
+    RigidBody,
+    dii,
+    joint_points,
+    leg_axial_stiffness,
+    natural_frequencies_hz,
+    payload_body,
+    point_map,
+    suspended_body,
+)
+from mgsp_core.structure.isotropy import condensed_matrices
 from mgsp_core.structure.modal import reduced_model
 
 __all__ = ["design_summary", "describe_mode"]
