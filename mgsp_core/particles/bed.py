@@ -178,11 +178,17 @@ def _check_fits(p: Particles, inner_apothem_m: float, cell_height_m: float) -> N
 _PACK_CACHE: dict = {}
 
 
+@functools.lru_cache(maxsize=1)
+def _package_digest() -> str:
+    """The digest of this process's mgsp_core sources, read once (:func:`mgsp_core.cache.source_digest`)."""
+    return cache.source_digest(Path(__file__).resolve().parents[1])
+
+
 def _pack_cache_file(key: tuple) -> Path:
     """Where a settled packing is kept on disk: ``<cache root>/packings/<hash>.npz``, the hash over
     the parameters and the package's sources (a changed source makes a new file)."""
     h = hashlib.sha256(repr(key).encode())
-    h.update(cache.source_digest(Path(__file__).resolve().parents[1]).encode())
+    h.update(_package_digest().encode())
     return cache.root() / "packings" / f"{h.hexdigest()[:24]}.npz"
 
 
