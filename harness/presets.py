@@ -332,7 +332,8 @@ def _coerce(name, value):
 #: (10-60 Hz, where every peak the paper reports lies) swept in 6 s with a 1 s tail and a
 #: 1e-4 s communication step (f_max h = 6e-3); 7 representative cells (mass- and
 #: inertia-matched) instead of 19; the particle modulus softened to 6e7 Pa (DEM step about
-#: 6e-6 s; the Hertz contact time, about 0.2 ms, stays under 1 % of the 30 Hz period); and a
+#: 6e-6 s; the Hertz contact time, about 0.2 ms, stays under 1 % of the 30 Hz period; not
+#: converged: up to about 20 % off in dissipated power, docs/studies/modulus-cells.md); and a
 #: base amplitude of 1e-4 m / 1e-3 rad so that the particles move. Welch resolution is about
 #: 0.6 Hz: the undamped peak (zeta = 1/600, about 300) is still smeared to a fraction of it.
 QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s=6.0, tail_s=1.0,
@@ -344,17 +345,19 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: by a phase-continuous stepped sine over the paper's 5-300 Hz (every 0.5 Hz over the
 #: suspension modes) that dwells at each step until the estimate's standard error and drift
 #: are within 2 % (at least 0.2 s, at most 8 s; 0.1 s windows), with 14 representative cells
-#: and the particle modulus softened to 6e7 Pa. 14 cells, not 7: with 7 the rotations at 25 %
+#: and the design's particle modulus, 2e9 Pa. 14 cells, not 7: with 7 the rotations at 25 %
 #: fill were not converged (doubling them moved thetaX by +10 % and thetaZ by +21 %; a
 #: rotation moves a cell in proportion to its radius, and 7 cells sample that too coarsely).
-#: The convergence study of this preset is in docs/studies/convergence-paper-preset.md. A swept sine's H1 is not
-#: converged at affordable sweep rates for the particle damper (its peaks fall as the sweep
-#: slows).
+#: 2e9 Pa, not the quick preset's 6e7 Pa: shaken beds at 2e9 Pa dissipate within about 5 %
+#: of 2e10 Pa, at 6e7 Pa up to about 20 % off, and the Z/Z peak at 75 % fill moves +14 %
+#: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
+#: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
+#: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
+#: damper (its peaks fall as the sweep slows).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=2e-5, amplitude_m=1e-4,
-                      amplitude_rad=1e-3,
-                      parameters={"representative_cells": 14, "particle_youngs_modulus": 6e7})
+                      amplitude_rad=1e-3, parameters={"representative_cells": 14})
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

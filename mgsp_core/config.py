@@ -298,7 +298,11 @@ class Particles:
     """Damping particles in the honeycomb cells (steel balls; modulus softened for DEM).
 
     The true modulus of steel is about 200 GPa; 2 GPa keeps the Hertz contact time
-    (tens of microseconds) far below the excitation periods while allowing a 1e-6 s step.
+    (tens of microseconds) far below the excitation periods while allowing a 1e-6 s step,
+    and is converged: shaken beds dissipate within about 5 % of 2e10 Pa
+    (docs/studies/modulus-cells.md). 19 representative cells: more than the 14 that the
+    paper preset's convergence study found enough (doubling 14 to 28 moved every peak by
+    3.7 % or less, docs/studies/convergence-paper-preset.md).
     """
 
     #: filled height / cell height, all cells alike [-]
@@ -322,6 +326,11 @@ class Particles:
     seed: int = 0
     #: DEM time step [s]; 0 chooses it from the Hertz and Rayleigh times
     time_step_s: float = 0.0
+    #: a quiet cell sleeps (moves as a rigid added mass, no contacts) while its walls
+    #: accelerate less than this fraction of g downward and of the sliding or rolling
+    #: friction coefficient x g sideways [-] (spheres roll: with no rolling friction only
+    #: vertical motion lets a cell sleep); 0 = never (see docs/particles.md)
+    sleep_fraction: float = 0.5
 
     def __post_init__(self):
         check_range("particles.fill_fraction", self.fill_fraction, 0.0, 0.95)
@@ -341,6 +350,7 @@ class Particles:
                  f"matching needs them)")
         check_integer("particles.seed", self.seed, 0, 2**63 - 1)
         check_non_negative("particles.time_step_s", self.time_step_s)
+        check_range("particles.sleep_fraction", self.sleep_fraction, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,7 @@ PARAMETERS = {p.name: p for p in (
     Parameter("seed", "particles", "seed", int, "1"),
     Parameter("structural_damping_ratio", "structure", "damping_ratio", float, "1"),
     Parameter("dem_time_step", "particles", "time_step_s", float, "s"),
+    Parameter("sleep_fraction", "particles", "sleep_fraction", float, "1"),
 )}
 
 #: units of the outputs that are not motions

@@ -80,13 +80,14 @@ def test_same_seed_is_bitwise_identical_and_state_restores(design):
     acc = np.zeros(4)
     u = np.array([0, 0, 1e-4, 1e-6, -2e-6, 0.0])
     ud = np.array([0, 0, 0.01, 1e-4, 0, 0.0])
+    udd = np.array([0, 0, -20.0, 0, 0, 0.0])  # beyond lift-off: the cells stay awake
     for _ in range(300):
-        b1.step(np.array([0.01, 0.0, 0.0]), u, ud, out, acc)
+        b1.step(np.array([0.01, 0.0, 0.0]), u, ud, udd, out, acc)
     x_end, out_end, acc_end = b1.arrays.x.copy(), out.copy(), acc.copy()
     b1.set_state(state)
     acc = np.zeros(4)
     for _ in range(300):
-        b1.step(np.array([0.01, 0.0, 0.0]), u, ud, out, acc)
+        b1.step(np.array([0.01, 0.0, 0.0]), u, ud, udd, out, acc)
     assert np.array_equal(b1.arrays.x, x_end)
     assert np.array_equal(out, out_end) and np.array_equal(acc, acc_end)
 

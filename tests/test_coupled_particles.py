@@ -54,7 +54,7 @@ def test_zero_input_gives_zero_output(fresh):
 
 
 def test_energy_ledger_closes_with_particles(fresh):
-    shake(fresh, 400, amp=3e-5, f_hz=60.0)
+    shake(fresh, 400, amp=3e-4, f_hz=60.0)  # about 1.5 g at the cells: awake
     led = fresh.energy_ledger()
     assert led["particle_dissipation_j"] > 0.0
     assert abs(led["residual_relative"]) < 1e-3, led

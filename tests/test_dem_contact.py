@@ -74,7 +74,7 @@ def _run_counting(bed, geom, prm, nsteps, target):
     _contacts(bed, prm, old)
     onsets = 0
     for s in range(nsteps):
-        dk.dem_step(bed, geom, prm, np.zeros(3), z, z, out, acc)
+        dk.dem_step(bed, geom, prm, np.zeros(3), z, z, z, out, acc)
         _contacts(bed, prm, new)
         for i in range(n):
             for j in range(n + 8):
@@ -97,7 +97,7 @@ def collide(bed, geom, prm, max_steps=200000):
     for _ in range(max_steps):
         v0 = bed.v.copy()
         w0 = bed.w.copy()
-        dk.dem_step(bed, geom, prm, np.zeros(3), z, z, out, acc)
+        dk.dem_step(bed, geom, prm, np.zeros(3), z, z, z, out, acc)
         c = _contacts(bed, prm, flags)
         if c and before is None:
             before = (v0, w0)

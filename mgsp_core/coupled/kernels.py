@@ -122,10 +122,10 @@ def advance(n_sub, dt, disc, disc_half, om2, c, phi_top, rigid_top, part, m_rigi
     bed, geom, prm, p_ref, dem_acc : the DEM's arrays (see
         :func:`mgsp_core.particles.kernels.dem_step`); bed None: no particles (numba then
         compiles the DEM out).
-    scratch : (6, >=6) and work : (4, >=n) work arrays.
+    scratch : (7, >=6) and work : (4, >=n) work arrays.
     """
     xb, vb, ab = scratch[0], scratch[1], scratch[2]
-    u, ud, u_old = scratch[3], scratch[4], scratch[5]
+    u, ud, u_old, udd = scratch[3], scratch[4], scratch[5], scratch[6]
     n = q.shape[0]
     f0, slope, qm, qdm = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
     for k in range(n_sub):
@@ -161,12 +161,16 @@ def advance(n_sub, dt, disc, disc_half, om2, c, phi_top, rigid_top, part, m_rigi
         if bed is not None:
             for i in range(6):
                 s = 0.0
+                a = 0.0
                 for j in range(6):
                     s += rigid_top[i, j] * vb[j]
+                    a += rigid_top[i, j] * ab[j]
                 for m in range(n):
                     s += phi_top[i, m] * qd[m]
+                    a += phi_top[i, m] * (f0[m] - c[m] * qd[m] - om2[m] * q[m])
                 ud[i] = s
-            dem_step(bed, geom, prm, p_ref, u, ud, wrench, dem_acc)
+                udd[i] = a
+            dem_step(bed, geom, prm, p_ref, u, ud, udd, wrench, dem_acc)
 
 
 @njit(cache=True)
@@ -222,7 +226,7 @@ def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench,
     base (4, 6): the model's base rows [x, v, a, previous a], updated to the step end;
     clock (2,): [time, previous step size] [s], updated. The energy that the master's
     correction of the extrapolated base velocity carries counts as work done by the base.
-    work: (11, max(6, n)) scratch; out (24,): :func:`outputs` at the step end.
+    work: (12, max(6, n)) scratch; out (24,): :func:`outputs` at the step end.
     """
     om2, c, phi_top, rigid_top, part, m_rigid = model
     e0 = _structure_energy(model, q, qd, base[1])
@@ -231,13 +235,13 @@ def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench,
         base[1, k] = inp[1, k]
         base[2, k] = inp[2, k]
     ledger[L_WORK_BASE] += _structure_energy(model, q, qd, base[1]) - e0
-    jerk = work[6]
+    jerk = work[7]
     for k in range(6):
         jerk[k] = (base[2, k] - base[3, k]) / clock[1] if clock[1] > 0.0 else 0.0
     dt = h / n_sub
     advance(n_sub, dt, disc, disc_half, om2, c, phi_top, rigid_top, part, m_rigid,
             base[0], base[1], base[2], jerk, q, qd, wrench, ledger,
-            bed, geom, prm, p_ref, dem_acc, work[:6], work[7:11])
+            bed, geom, prm, p_ref, dem_acc, work[:7], work[8:12])
     x, v, a = work[0], work[1], work[2]
     _base(base[0], base[1], base[2], jerk, h, x, v, a)
     for k in range(6):

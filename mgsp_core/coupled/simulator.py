@@ -78,7 +78,7 @@ class CoupledSimulator:
         self.q_eq = np.zeros(n)
         self.wrench_eq = np.zeros(6)
         # scratch
-        self._work = np.zeros((11, max(6, n)))
+        self._work = np.zeros((12, max(6, n)))
         self._inp = np.zeros((3, 6))
         self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
         self.bed = None

@@ -4,7 +4,7 @@ The thin layer over :mod:`mgsp_core.particles.kernels`.  Typical use::
 
     bed = bed_from_design(design)               # representative cells of the honeycomb
     bed.prime(p_ref)                            # forces at the initial state
-    kernels.dem_step(*bed.step_args(p_ref), u, ud, out, acc)   # or bed.step(...)
+    kernels.dem_step(*bed.step_args(p_ref), u, ud, udd, out, acc)   # or bed.step(...)
 
 Contact coefficients (see ``docs/particles.md``): Hertz normal force
 ``F_el = (4/3) Y* sqrt(R*) d^1.5`` with restitution damping ``-gamma_n v_n``,
@@ -45,6 +45,16 @@ MAX_DISTINCT_PACKINGS = 64
 TIME_STEP_SAFETY = 0.1
 #: default largest impact speed for the Hertz time when nothing better is known [m/s]
 DEFAULT_IMPACT_SPEED = 1.0
+#: particles moving with their walls to within this speed are quiet (may sleep) [m/s]
+SLEEP_SPEED_M_S = 1e-3
+#: sideways wall accelerations below this fraction of g count as none for sleeping [-]: under
+#: a vertical input the representative cells' residual asymmetry tilts the platform a little
+#: (about 1e-4 g sideways at the cells at 0.15 g vertical), and rolling spheres move < 10 um
+#: at 5 Hz and this level
+SLEEP_ROLL_FLOOR = 1e-3
+#: a cell's walls must stay below the sleep limits this long before it may sleep [s] (longer
+#: than a half period above 10 Hz, so that a sine whose peaks cross a limit keeps it awake)
+SLEEP_CALM_S = 0.05
 
 
 def rebound_ratio(beta: float) -> float:
@@ -138,7 +148,14 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
                        time_step_s: float, gravity_m_s2: float, skin_m: float | None = None,
                        restitution: float | None = None,
                        wall_restitution: float | None = None) -> np.ndarray:
-    """The kernel parameter vector (N_PRM,) for these particles and cell."""
+    """The kernel parameter vector (N_PRM,) for these particles and cell.
+
+    Sleeping (``p.sleep_fraction`` > 0): a quiet cell sleeps while its walls accelerate less
+    than that fraction of g downward (lift-off) and of min(friction, wall friction, rolling
+    friction) g sideways: spheres roll under any sideways acceleration unless rolling
+    resistance holds them, so without it only a vertical motion lets a cell sleep (sideways
+    accelerations below SLEEP_ROLL_FLOOR g count as none). See
+    :mod:`mgsp_core.particles.kernels`."""
     r, m, ystar, gstar = _effective(p)
     prm = np.zeros(dk.N_PRM)
     prm[dk.P_R] = r
@@ -163,6 +180,12 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
         prm[base + 3] = c56 * (-beta) * math.sqrt(8.0 * gstar * math.sqrt(rs) * ms)
         prm[base + 4] = mu
         prm[base + 5] = p.rolling_friction * rs
+    if p.sleep_fraction > 0.0:
+        prm[dk.P_SLEEP_AV] = p.sleep_fraction * gravity_m_s2
+        resist = max(min(p.friction, p.wall_friction, p.rolling_friction), SLEEP_ROLL_FLOOR)
+        prm[dk.P_SLEEP_AH] = p.sleep_fraction * resist * gravity_m_s2
+        prm[dk.P_SLEEP_V] = SLEEP_SPEED_M_S
+        prm[dk.P_SLEEP_N] = math.ceil(SLEEP_CALM_S / time_step_s) if time_step_s > 0 else 0.0
     return prm
 
 
@@ -196,8 +219,9 @@ def _packings(p: Particles, prm: np.ndarray, wall_n: np.ndarray, cell_height_m: 
               fill: float, n_packings: int, per_cell: int | None, settle_dt: float):
     """(count per cell, SettledBeds), cached in-process and on disk per parameters (the cached
     arrays are the computed ones, bit for bit)."""
-    sp2 = contact_parameters(p, prm[dk.P_APO], cell_height_m, settle_dt, prm[dk.P_G],
-                             restitution=SETTLE_RESTITUTION, wall_restitution=SETTLE_RESTITUTION)
+    sp2 = contact_parameters(dataclasses.replace(p, sleep_fraction=0.0), prm[dk.P_APO], cell_height_m,
+                             settle_dt, prm[dk.P_G], restitution=SETTLE_RESTITUTION,
+                             wall_restitution=SETTLE_RESTITUTION)
     key = (sp2.tobytes(), wall_n.tobytes(), cell_height_m, fill, n_packings, per_cell, p.seed)
     if key in _PACK_CACHE:
         return _PACK_CACHE[key]
@@ -296,10 +320,10 @@ class ParticleBed:
         dk.dem_prime(self.arrays, self.geom, self.prm, np.asarray(p_ref_m, dtype=float), u, ud, out)
         return out
 
-    def step(self, p_ref_m, u, ud, out, acc) -> None:
+    def step(self, p_ref_m, u, ud, udd, out, acc) -> None:
         """One DEM step (python-level call of :func:`mgsp_core.particles.kernels.dem_step`)."""
         dk.dem_step(self.arrays, self.geom, self.prm, np.asarray(p_ref_m, dtype=float),
-                    u, ud, out, acc)
+                    u, ud, udd, out, acc)
 
     def check_status(self) -> None:
         st = self.arrays.status

@@ -9,6 +9,16 @@ at zero, so never attractive), Mindlin tangential spring with history and Coulom
 optional constant-directional-torque (CDT) rolling resistance, gravity -z, rotation.
 Velocity Verlet (kick-drift-kick), forces from the half-step velocity as in LIGGGHTS.
 
+Sleeping cells.  While a cell's walls accelerate less than what lifts its bed (downward,
+``P_SLEEP_AV``) or slides it (horizontal, ``P_SLEEP_AH``), has done so for ``P_SLEEP_N``
+steps in a row (so that a sine whose peaks cross a limit keeps it awake), and its particles
+move with the walls to within ``P_SLEEP_V``, the cell sleeps: its particles follow the walls
+rigidly and load them with their weight and inertia only (a rigid added mass), with no
+contact search. Falling asleep sets the particles' velocities to the walls'; the kinetic
+energy this changes is booked as normal-contact dissipation, so the ledger stays closed.
+The contact state (overlaps, histories, Verlet list) is kept as it was, and the cell wakes
+in the first step whose wall acceleration crosses a limit.
+
 Frames.  Each cell c has a *cell frame*: inertial, axes parallel to the platform frame
 at rest, origin at the cell's rest centre ``cell_pos[c]`` (global, metres; its z is the
 core mid-plane).  Particle positions ``x`` are in the cell frame of their cell.  The
@@ -52,7 +62,13 @@ P_ST_PW = 16
 P_GT_PW = 17
 P_MU_PW = 18
 P_MUR_PW = 19  # rolling friction coefficient times R* [m]
-N_PRM = 20
+# sleeping cells (see _calm): a quiet cell whose walls accelerate less than these limits moves
+# as a rigid body with its walls, without contacts; 0 in P_SLEEP_V = never sleep
+P_SLEEP_AV = 20  # downward wall acceleration below which a cell may sleep [m/s^2]
+P_SLEEP_AH = 21  # horizontal wall acceleration below which a cell may sleep [m/s^2]
+P_SLEEP_V = 22  # particle speed relative to the walls below which a cell is quiet [m/s]
+P_SLEEP_N = 23  # steps a cell's walls must stay below the limits before it may sleep [-]
+N_PRM = 24
 
 #: maximum number of Verlet neighbours j > i of one particle
 MAX_NB = 32
@@ -87,10 +103,13 @@ BED_FIELDS = (
     "nb_tmp",  # (C,MAX_NB) int32 (scratch)
     "xi_tmp",  # (C,MAX_NB,3) (scratch)
     "status",  # (C,) int32: 0 ok, 1 neighbour list overflow
+    "sleep",  # (C,) int32: 1 the cell sleeps (moves rigidly with its walls), 0 awake
+    "calm",  # (C,) int64: steps in a row the cell's walls have stayed below the sleep limits
+    "cell_u",  # (C,6) the cell's displacement dc [m] and rotation [rad] at the last step
 )
 #: fields that make up the restorable state (the rest is scratch)
 STATE_FIELDS = ("x", "v", "w", "f", "tq", "nb", "nb_n", "xi_p", "xi_w", "x_ref",
-                "cell_un", "cell_ut")
+                "cell_un", "cell_ut", "sleep", "calm", "cell_u")
 #: names of the arrays of a :class:`Geom`, in order
 GEOM_FIELDS = (
     "cell_pos",  # (C,3) global rest position of each cell centre [m]
@@ -520,10 +539,123 @@ def _kick_and_ledger(c, s0, s1, v, w, f, tq, acc_p, cell_en, cell_ut, prm, win, 
     cell_en[c, A_DR] = (dr_w - pdr) * dt
 
 
+@njit(cache=True, inline="always")
+def _calm(c, geom, prm, p_ref, udd):
+    """Whether cell c's walls, accelerating with the platform's udd (6,) [m/s^2, rad/s^2],
+    stay below the sleep limits everywhere in the cell (its corners bound the rotation's
+    share)."""
+    lx = geom.cell_pos[c, 0] - p_ref[0]
+    ly = geom.cell_pos[c, 1] - p_ref[1]
+    lz = geom.cell_pos[c, 2] - p_ref[2]
+    bx, by, bz = _cross(udd[3], udd[4], udd[5], lx, ly, lz)
+    corner = math.sqrt(4.0 / 3.0 * prm[P_APO] * prm[P_APO] + prm[P_HH] * prm[P_HH])
+    spin = math.sqrt(udd[3] * udd[3] + udd[4] * udd[4] + udd[5] * udd[5]) * corner
+    ax = udd[0] + bx
+    ay = udd[1] + by
+    az = udd[2] + bz
+    return (-az + spin < prm[P_SLEEP_AV]
+            and math.sqrt(ax * ax + ay * ay) + spin < prm[P_SLEEP_AH])
+
+
+@njit(cache=True, inline="always")
+def _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
+    """Whether every particle s0:s1 moves with the walls (velocity vc at the cell-frame
+    origin, angular velocity o) to within the sleep speed."""
+    lim2 = prm[P_SLEEP_V] * prm[P_SLEEP_V]
+    for i in range(s0, s1):
+        ax, ay, az = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
+        rx = v[i, 0] - vcx - ax
+        ry = v[i, 1] - vcy - ay
+        rz = v[i, 2] - vcz - az
+        if rx * rx + ry * ry + rz * rz > lim2:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _sleep_step(c, s0, s1, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz):
+    """Move the sleeping cell c's particles rigidly with its walls to the displacement dc [m]
+    and rotation u[3:] [rad], at the walls' velocity (vc at the cell-frame origin, angular
+    velocity o); each particle's load (``f``, ``tq``) is what its rigid motion needs (mass
+    times acceleration), the walls' wrench the reaction of that load less the weight, the walls' work the change of the cell's
+    kinetic and potential energy."""
+    x, v, w, f, tq = bed.x, bed.v, bed.w, bed.f, bed.tq
+    cu = bed.cell_u
+    m = prm[P_M]
+    ip = prm[P_I]
+    g = prm[P_G]
+    cz = geom.cell_pos[c, 2]
+    lx = geom.cell_pos[c, 0] - p_ref[0]
+    ly = geom.cell_pos[c, 1] - p_ref[1]
+    lz = geom.cell_pos[c, 2] - p_ref[2]
+    bx, by, bz = _cross(udd[3], udd[4], udd[5], lx, ly, lz)
+    acx = udd[0] + bx
+    acy = udd[1] + by
+    acz = udd[2] + bz
+    ddx = dcx - cu[c, 0]
+    ddy = dcy - cu[c, 1]
+    ddz = dcz - cu[c, 2]
+    dtx = u[3] - cu[c, 3]
+    dty = u[4] - cu[c, 4]
+    dtz = u[5] - cu[c, 5]
+    e0 = 0.0
+    e1 = 0.0
+    fwx = 0.0
+    fwy = 0.0
+    fwz = 0.0
+    mwx = 0.0
+    mwy = 0.0
+    mwz = 0.0
+    for i in range(s0, s1):
+        e0 += (0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+               + 0.5 * ip * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
+               + m * g * (x[i, 2] + cz))
+        rx, ry, rz = _cross(dtx, dty, dtz, x[i, 0] - cu[c, 0], x[i, 1] - cu[c, 1], x[i, 2] - cu[c, 2])
+        x[i, 0] += ddx + rx
+        x[i, 1] += ddy + ry
+        x[i, 2] += ddz + rz
+        qx, qy, qz = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
+        v[i, 0] = vcx + qx
+        v[i, 1] = vcy + qy
+        v[i, 2] = vcz + qz
+        w[i, 0] = ox
+        w[i, 1] = oy
+        w[i, 2] = oz
+        ax, ay, az = _cross(udd[3], udd[4], udd[5], x[i, 0], x[i, 1], x[i, 2])
+        f[i, 0] = m * (acx + ax)
+        f[i, 1] = m * (acy + ay)
+        f[i, 2] = m * (acz + az)
+        tq[i, 0] = ip * udd[3]
+        tq[i, 1] = ip * udd[4]
+        tq[i, 2] = ip * udd[5]
+        # the walls carry the particle: its load less its weight
+        fcz = f[i, 2] + m * g
+        fwx -= f[i, 0]
+        fwy -= f[i, 1]
+        fwz -= fcz
+        px, py, pz = _cross(x[i, 0], x[i, 1], x[i, 2], f[i, 0], f[i, 1], fcz)
+        mwx -= px + tq[i, 0]
+        mwy -= py + tq[i, 1]
+        mwz -= pz + tq[i, 2]
+        e1 += (0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+               + 0.5 * ip * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
+               + m * g * (x[i, 2] + cz))
+    cw = bed.cell_wr
+    cw[c, 0] = fwx
+    cw[c, 1] = fwy
+    cw[c, 2] = fwz
+    cw[c, 3] = mwx
+    cw[c, 4] = mwy
+    cw[c, 5] = mwz
+    bed.cell_en[c, A_WORK] = e1 - e0
+
+
 @njit(cache=True)
-def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
-    """One velocity-Verlet step of cell c's particles, the walls at u, moving with ud
-    (see :func:`dem_step`), or, when not ``advance``, the loads at the current state only.
+def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
+    """One velocity-Verlet step of cell c's particles, the walls at u, moving with ud and
+    accelerating with udd (see :func:`dem_step`), or, when not ``advance``, the loads at the
+    current state only. A sleeping cell moves rigidly (:func:`_sleep_step`) until ``udd``
+    crosses a sleep limit; an awake one falls asleep after a step that ends calm and quiet.
 
     Writes the cell's wall wrench ``cell_wr[c]``, its energy increments ``cell_en[c]``
     (zero when not advancing) and its elastic energies ``cell_un[c]``, ``cell_ut[c]``.
@@ -548,6 +680,17 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
     vcx = ud[0] + ex
     vcy = ud[1] + ey
     vcz = ud[2] + ez
+    sleeps = advance and prm[P_SLEEP_V] > 0.0
+    calm = sleeps and _calm(c, geom, prm, p_ref, udd)
+    if sleeps:
+        bed.calm[c] = bed.calm[c] + 1 if calm else 0
+    if sleeps and bed.sleep[c] == 1:
+        if calm:
+            _sleep_step(c, s0, s1, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz,
+                        ox, oy, oz)
+            _keep_cell_u(c, bed.cell_u, dcx, dcy, dcz, u)
+            return
+        bed.sleep[c] = 0
     if advance:
         need = _kick_drift(s0, s1, x, v, w, f, tq, bed.x_ref, prm, dcx, dcy, dcz)
     else:
@@ -566,6 +709,46 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, advance):
                          dr_w, ut)
     cell_un[c] = un
     cell_ut[c] = ut
+    if advance:
+        _keep_cell_u(c, bed.cell_u, dcx, dcy, dcz, u)
+    if calm and bed.calm[c] >= prm[P_SLEEP_N] and _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
+        _fall_asleep(c, s0, s1, x, v, w, prm, cell_en, vcx, vcy, vcz, ox, oy, oz)
+        bed.sleep[c] = 1
+
+
+@njit(cache=True, inline="always")
+def _fall_asleep(c, s0, s1, x, v, w, prm, cell_en, vcx, vcy, vcz, ox, oy, oz):
+    """Give particles s0:s1 their walls' velocity (vc at the cell-frame origin, angular
+    velocity o); the kinetic energy this removes [J] is booked as normal dissipation of cell c."""
+    m = prm[P_M]
+    ip = prm[P_I]
+    de = 0.0
+    for i in range(s0, s1):
+        ax, ay, az = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
+        rx = vcx + ax
+        ry = vcy + ay
+        rz = vcz + az
+        de += 0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]
+                         - rx * rx - ry * ry - rz * rz)
+        de += 0.5 * ip * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2]
+                          - ox * ox - oy * oy - oz * oz)
+        v[i, 0] = rx
+        v[i, 1] = ry
+        v[i, 2] = rz
+        w[i, 0] = ox
+        w[i, 1] = oy
+        w[i, 2] = oz
+    cell_en[c, A_DN] += de
+
+
+@njit(cache=True, inline="always")
+def _keep_cell_u(c, cell_u, dcx, dcy, dcz, u):
+    cell_u[c, 0] = dcx
+    cell_u[c, 1] = dcy
+    cell_u[c, 2] = dcz
+    cell_u[c, 3] = u[3]
+    cell_u[c, 4] = u[4]
+    cell_u[c, 5] = u[5]
 
 
 #: beds with fewer particles than this (or a single cell) are stepped on one thread: a
@@ -581,18 +764,18 @@ def _parallel(bed):
 
 
 @njit(cache=True, parallel=True)
-def _all_cells_parallel(bed, geom, prm, p_ref, u, ud, advance):
+def _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance):
     for c in prange(bed.cell_start.shape[0] - 1):
-        _cell_step(c, bed, geom, prm, p_ref, u, ud, advance)
+        _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance)
 
 
 @njit(cache=True)
-def _all_cells(bed, geom, prm, p_ref, u, ud, advance):
+def _all_cells(bed, geom, prm, p_ref, u, ud, udd, advance):
     if _parallel(bed):
-        _all_cells_parallel(bed, geom, prm, p_ref, u, ud, advance)
+        _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance)
     else:
         for c in range(bed.cell_start.shape[0] - 1):
-            _cell_step(c, bed, geom, prm, p_ref, u, ud, advance)
+            _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance)
 
 
 @njit(cache=True)
@@ -625,7 +808,7 @@ def _reduce(bed, geom, p_ref, u, out, acc, accumulate):
 
 
 @njit(cache=True)
-def dem_step(bed, geom, prm, p_ref, u, ud, out, acc):
+def dem_step(bed, geom, prm, p_ref, u, ud, udd, out, acc):
     """Advance every cell's particles one DEM step of ``prm[P_DT]`` seconds.
 
     Callable from other ``@njit`` code.  Parallel over cells; bitwise deterministic.
@@ -646,6 +829,9 @@ def dem_step(bed, geom, prm, p_ref, u, ud, out, acc):
         [m, rad], small rotation about ``p_ref``.
     ud : ndarray, (6,)
         Platform velocity at the end of the step [m/s, rad/s].
+    udd : ndarray, (6,)
+        Platform acceleration at the end of the step [m/s^2, rad/s^2] (decides which cells
+        sleep).
     out : ndarray, (6,)
         Written: wrench ``[Fx, Fy, Fz, Mx, My, Mz]`` [N, N m] that the particles exert on
         the platform at the end of the step, all cells times their weights, moment about
@@ -654,14 +840,14 @@ def dem_step(bed, geom, prm, p_ref, u, ud, out, acc):
         Incremented (weighted): ``[work done by the walls on the particles, dissipated in
         normal damping, dissipated in tangential contacts, dissipated by rolling]`` [J].
     """
-    _all_cells(bed, geom, prm, p_ref, u, ud, True)
+    _all_cells(bed, geom, prm, p_ref, u, ud, udd, True)
     _reduce(bed, geom, p_ref, u, out, acc, True)
 
 
 @njit(cache=True)
 def dem_prime(bed, geom, prm, p_ref, u, ud, out):
     """Evaluate the forces at the current state without advancing (before the first step)."""
-    _all_cells(bed, geom, prm, p_ref, u, ud, False)
+    _all_cells(bed, geom, prm, p_ref, u, ud, ud, False)
     _reduce(bed, geom, p_ref, u, out, out, False)
 
 
@@ -718,19 +904,21 @@ def _cell_escape(c, bed, worst):
 
 @njit(cache=True)
 def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
-                cell_hist, check_escape, cell_worst, u, ud):
+                cell_hist, check_escape, cell_worst, u, ud, udd):
     """All ``nsteps`` steps of cell c under the prescribed motion (cells are independent)."""
     dt = prm[P_DT]
     cell_en = bed.cell_en
     for k in range(6):
         u[c, k] = 0.0
         ud[c, k] = 0.0
+        udd[c, k] = 0.0
     worst = -np.inf
     for n in range(nsteps):
         t = t0 + (n + 1) * dt
         u[c, axis] = amp * math.sin(omega * t)
         ud[c, axis] = amp * omega * math.cos(omega * t)
-        _cell_step(c, bed, geom, prm, p_ref, u[c], ud[c], True)
+        udd[c, axis] = -omega * omega * u[c, axis]
+        _cell_step(c, bed, geom, prm, p_ref, u[c], ud[c], udd[c], True)
         for k in range(4):
             cell_acc[c, k] += cell_en[c, k]
         if check_escape:  # planes[c] hold the walls at this step's position
@@ -751,10 +939,10 @@ def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, c
 
 @njit(cache=True, parallel=True)
 def _shake_parallel(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
-                    cell_hist, check_escape, cell_worst, u, ud):
+                    cell_hist, check_escape, cell_worst, u, ud, udd):
     for c in prange(cell_acc.shape[0]):
         _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
-                    cell_hist, check_escape, cell_worst, u, ud)
+                    cell_hist, check_escape, cell_worst, u, ud, udd)
 
 
 @njit(cache=True)
@@ -780,13 +968,14 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     cell_worst = np.full(ncell, -np.inf)
     u = np.zeros((ncell, 6))
     ud = np.zeros((ncell, 6))
+    udd = np.zeros((ncell, 6))
     if _parallel(bed):
         _shake_parallel(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
-                        cell_hist, check_escape, cell_worst, u, ud)
+                        cell_hist, check_escape, cell_worst, u, ud, udd)
     else:
         for c in range(ncell):
             _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every,
-                        cell_acc, cell_hist, check_escape, cell_worst, u, ud)
+                        cell_acc, cell_hist, check_escape, cell_worst, u, ud, udd)
     for row in range(nrow):
         hist[row, 0] = t0 + (row + 1) * every * dt
         for k in range(9):
@@ -826,4 +1015,6 @@ def allocate_bed(counts) -> Bed:
         cell_wr=np.zeros((ncell, 6)), cell_en=np.zeros((ncell, 4)),
         planes=np.zeros((ncell, 8, 4)), nb_tmp=np.full((ncell, MAX_NB), -1, dtype=np.int32),
         xi_tmp=np.zeros((ncell, MAX_NB, 3)), status=np.zeros(ncell, dtype=np.int32),
+        sleep=np.zeros(ncell, dtype=np.int32), calm=np.zeros(ncell, dtype=np.int64),
+        cell_u=np.zeros((ncell, 6)),
     )

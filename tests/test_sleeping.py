@@ -1,0 +1,121 @@
+"""Sleeping cells: a calm, quiet cell moves as a rigid added mass and wakes in the step its
+walls cross a limit; off resonance the coupled response equals the full DEM's."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mgsp_core.coupled.simulator import CoupledSimulator
+from mgsp_core.particles import kernels as dk
+from mgsp_core.particles.bed import bed_from_design
+
+
+@pytest.fixture(scope="module")
+def bed(design):
+    b = bed_from_design(design, fill=0.25)
+    b.prm[dk.P_SLEEP_N] = 20  # short calm period: the test steps from Python
+    b.prime(np.zeros(3))
+    return b
+
+
+def step(bed, udd, n=1):
+    z = np.zeros(6)
+    out, acc = np.zeros(6), np.zeros(4)
+    for _ in range(n):
+        bed.step(np.zeros(3), z, z, np.asarray(udd, dtype=float), out, acc)
+    return out, acc
+
+
+def test_calm_quiet_cells_sleep_and_carry_weight_and_inertia(bed, design):
+    g = design.structure.gravity_m_s2
+    step(bed, np.zeros(6), 25)
+    assert np.all(bed.arrays.sleep == 1)
+    # asleep, the bed is a rigid mass: the walls carry m (g + a_z) and m a_x
+    a = np.array([0.3, 0.0, -0.4 * g, 0.0, 0.0, 0.0])
+    a[0] = 0.4 * bed.prm[dk.P_SLEEP_AH]
+    out, acc = step(bed, a)
+    assert np.all(bed.arrays.sleep == 1)
+    m = bed.represented_mass_kg
+    assert out[0] == pytest.approx(-m * a[0], rel=1e-12)
+    assert out[2] == pytest.approx(-m * (g + a[2]), rel=1e-12)
+    assert acc[1:].tolist() == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("axis, limit", [(2, dk.P_SLEEP_AV), (0, dk.P_SLEEP_AH)])
+def test_cell_wakes_in_the_step_its_walls_cross_a_limit(bed, axis, limit):
+    step(bed, np.zeros(6), 25)
+    assert np.all(bed.arrays.sleep == 1)
+    sign = -1.0 if axis == 2 else 1.0  # downward lifts the bed; sideways slides it
+    below = np.zeros(6)
+    below[axis] = sign * 0.99 * bed.prm[limit]
+    step(bed, below)
+    assert np.all(bed.arrays.sleep == 1)
+    above = np.zeros(6)
+    above[axis] = sign * 1.01 * bed.prm[limit]
+    step(bed, above)
+    assert np.all(bed.arrays.sleep == 0)
+
+
+def _sim(design, reduced, sleep_fraction):
+    d = dataclasses.replace(design, particles=dataclasses.replace(
+        design.particles, fill_fraction=0.25, representative_cells=7, sleep_fraction=sleep_fraction))
+    return CoupledSimulator(d, reduced)
+
+
+def _drive(sim, f_hz, amp, t_end, axis, h=1e-4):
+    """Base sine along `axis` from rest (C2 amplitude taper over 3 cycles); payload outputs and
+    the fraction of cells asleep at each step."""
+    w = 2 * math.pi * f_hz
+    ramp = 3.0 / f_hz
+    inp = np.zeros((3, 6))
+    ys, asleep = [], []
+    for _ in range(round(t_end / h)):
+        t = sim.t
+        s = min(t / ramp, 1.0)
+        e = s ** 3 * (10 - 15 * s + 6 * s * s)
+        ed = 30 * s * s * (1 - s) ** 2 / ramp
+        edd = 60 * s * (1 - s) * (1 - 2 * s) / ramp ** 2
+        x, xd, xdd = math.sin(w * t), w * math.cos(w * t), -w * w * math.sin(w * t)
+        inp[:, axis] = amp * e * x, amp * (ed * x + e * xd), amp * (edd * x + 2 * ed * xd + e * xdd)
+        ys.append(sim.step(h, inp)[:6].copy())
+        asleep.append(sim.bed.arrays.sleep.mean())
+    return np.array(ys), np.array(asleep)
+
+
+def test_off_resonance_response_equals_full_dem(design, reduced):
+    """Z at 60 Hz, 3e-5 m: about 0.15 g at the cells, below the lift-off limit (0.5 g). The
+    fundamental of the payload's Z motion over the last 0.05 s within 0.5 % of the full DEM's."""
+    axis, amp = 2, 3e-5
+    f, h = 60.0, 1e-4
+    runs = []
+    for sleep_fraction in (0.0, 0.5):
+        y, asleep = _drive(_sim(design, reduced, sleep_fraction), f, amp, 0.15, axis, h)
+        runs.append((y[:, axis], asleep))
+    (full, awake), (slept, asleep) = runs
+    assert awake.max() == 0.0 and asleep[-500:].min() == 1.0
+    t = (np.arange(full.size) + 1) * h
+    m = t > t[-1] - 0.05
+    basis = np.column_stack([np.cos(2 * math.pi * f * t[m]), np.sin(2 * math.pi * f * t[m])])
+    ph_full = np.linalg.lstsq(basis, full[m], rcond=None)[0]
+    ph_slept = np.linalg.lstsq(basis, slept[m], rcond=None)[0]
+    assert np.linalg.norm(ph_slept - ph_full) <= 5e-3 * np.linalg.norm(ph_full)
+
+
+def test_sideways_motion_keeps_rolling_spheres_awake(design, reduced):
+    """Without rolling friction spheres roll under any sideways acceleration (the full DEM's X
+    response at 60 Hz, 1e-5 m, differs by about 4 % from a rigid bed's): X input never sleeps."""
+    _, asleep = _drive(_sim(design, reduced, 0.5), 60.0, 1e-5, 0.08, 0)
+    assert asleep.max() == 0.0
+
+
+def test_ledger_closes_while_cells_sleep_and_wake(design, reduced):
+    """30 Hz, 3e-5 m from rest: the cells sleep while the response builds up, then wake near
+    resonance; the energy ledger closes to 1e-3 through the transitions."""
+    sim = _sim(design, reduced, 0.5)
+    _, asleep = _drive(sim, 30.0, 3e-5, 0.25, 2)
+    assert asleep.max() == 1.0 and asleep.min() == 0.0
+    led = sim.energy_ledger()
+    assert led["particle_dissipation_j"] > 0.0
+    assert abs(led["residual_relative"]) < 1e-3, led
