@@ -1,5 +1,6 @@
 """FMU speed: start-up (warm and cold numba cache), per-step overhead at zero fill through fmpy,
-and particle throughput inside the FMU against the bare DEM kernel on the same bed.
+particle throughput inside the FMU against the bare DEM kernel on the same bed, and wall
+seconds per simulated second at the FMU's defaults under a 30 Hz, 1e-4 m base Z sine.
 
     python benchmarks/fmu_benchmarks.py [--repeats 5] [--fill 0.5] [--cells 19] [--json FILE]
 
@@ -160,6 +161,41 @@ def particle_throughput(fmu: Path, fill: float, cells: int, repeats: int, n_step
             "ratio_fmu_over_bare": fm / bm}
 
 
+def wall_per_simulated_second(fmu: Path, fill: float, repeats: int, duration_s: float = 0.1,
+                              amp: float = 1e-4, f_hz: float = 30.0, h: float = 1e-4) -> dict:
+    """Wall seconds per simulated second of the FMU at its default parameters but the fill,
+    under a base Z sine of `amp` [m] at `f_hz` started at t = 0 (communication step h [s]),
+    over `duration_s` from initialisation, in a fresh instance per repeat."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(fmu)
+    d = extract(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    w = 2 * np.pi * f_hz
+    out = []
+    for r in range(repeats):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=f"w{r}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setReal([vr["fill_fraction"]], [fill])
+        s.exitInitializationMode()
+        t = 0.0
+        t0 = time.perf_counter()
+        for _ in range(int(round(duration_s / h))):
+            s.setReal([vr["base_z"], vr["base_vz"], vr["base_az"]],
+                      [amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)])
+            s.doStep(t, h)
+            t += h
+        out.append((time.perf_counter() - t0) / duration_s)
+        s.terminate()
+        s.freeInstance()
+    return {"fill": fill, "amplitude_m": amp, "frequency_hz": f_hz, "duration_s": duration_s,
+            "wall_per_simulated_s": stats(out)}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=5)
@@ -179,6 +215,7 @@ def main(argv=None) -> int:
         res[f"startup_fill_{args.fill}_warm_s"] = startup(fmu, args.fill, args.cells, args.repeats, cold=False)
         res["step_overhead_zero_fill"] = step_overhead(fmu, args.repeats)
         res["particle_throughput"] = particle_throughput(fmu, args.fill, args.cells, args.repeats)
+        res["wall_per_simulated_s_defaults"] = wall_per_simulated_second(fmu, args.fill, args.repeats)
     text = json.dumps(res, indent=2)
     print(text)
     if args.json:

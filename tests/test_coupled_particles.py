@@ -53,6 +53,16 @@ def test_zero_input_gives_zero_output(fresh):
     assert np.max(np.abs(ys[:, :3])) < 1e-3 * sag, "payload drift at rest"
 
 
+def test_zero_input_gives_zero_output_dense_bed(design, reduced):
+    """At 93 % fill the bed creeps most (4.6e-4 of the sag in 30 ms at 19 cells)."""
+    d = dataclasses.replace(design, particles=dataclasses.replace(
+        design.particles, fill_fraction=0.93, representative_cells=7))
+    sim = CoupledSimulator(d, reduced)
+    sag = abs((sim.rm.phi_top @ sim.q_eq)[2])
+    ys = shake(sim, 300, amp=0.0)
+    assert np.max(np.abs(ys[:, :3])) < 1e-3 * sag, "payload drift at rest"
+
+
 def test_energy_ledger_closes_with_particles(fresh):
     shake(fresh, 400, amp=3e-4, f_hz=60.0)  # about 1.5 g at the cells: awake
     led = fresh.energy_ledger()

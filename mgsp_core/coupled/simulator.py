@@ -34,8 +34,13 @@ __all__ = ["CoupledSimulator", "StepRefused", "MAX_STRUCTURAL_STEP_S", "RELAX_TI
 
 #: longest sub-step of the modal equations without particles [s] (the ledger's quadrature)
 MAX_STRUCTURAL_STEP_S = 1e-4
-#: time the settled particles and the sagging platform relax together at initialisation [s]
-RELAX_TIME_S = 0.02
+#: time the settled particles and the sagging platform relax together at initialisation [s]:
+#: the platform starts at the static sag under the particles' weight, so the relaxation only
+#: takes up the beds' own compliance. Zero input then drifts the payload by 7e-7 (25 % fill,
+#: 7 cells) and 4.6e-4 (93 %, 19 cells) of the sag in 30 ms, against 1e-7 and 4.6e-4 after
+#: 20 ms (the value before; tests/test_coupled_particles.py bounds it by 1e-3), and the FMU
+#: starts about 8 s sooner at 93 % fill (11.3 s -> 3.3 s on a shared core)
+RELAX_TIME_S = 0.005
 
 
 class StepRefused(InputError):
