@@ -265,11 +265,20 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                      exact=True)
 
 
-def _run_case_job(case, settings, cache_dir, fmu_path=None, report=None):
+def _run_case_job(case, settings, cache_dir, fmu_path=None, report=None, threads=1):
     """Worker entry point (top level, so it pickles): (case, result); ``report(name, done,
-    total, simulated_s)`` receives the case's progress."""
+    total, simulated_s)`` receives the case's progress; the DEM runs on `threads` threads."""
+    import numba
+
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     progress = None if report is None else functools.partial(report, case.name())
     return case, run_case(case, settings, cache_dir, fmu_path, progress)
+
+
+def _threads_per_worker(workers: int) -> int:
+    """DEM threads for each of `workers` concurrent cases: the cores shared out, at least one
+    (more threads than cores spin in each other's way)."""
+    return max(1, len(os.sched_getaffinity(0)) // max(1, workers))
 
 
 # ---------------------------------------------------------------- storage
@@ -371,7 +380,7 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
                 _run_dask(todo, settings, cache_dir, fmu, scheduler, done)
             elif settings.jobs == 1 or len(todo) == 1:
                 for c in todo:
-                    done(*_run_case_job(c, settings, cache_dir, fmu, running.report))
+                    done(*_run_case_job(c, settings, cache_dir, fmu, running.report, _threads_per_worker(1)))
             else:
                 _run_local(todo, settings, cache_dir, fmu, done, running)
         finally:
@@ -416,7 +425,8 @@ def _run_local(todo, settings, cache_dir, fmu, done, running):
                                                        mp_context=ctx) as pool:
         reports = manager.Queue()
         post = functools.partial(_post, reports)
-        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, post) for c in todo}
+        threads = _threads_per_worker(min(settings.jobs, len(todo)))
+        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, post, threads) for c in todo}
         try:
             while pending:
                 finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)

@@ -257,3 +257,30 @@ def test_time_step_rule():
     assert choose_time_step(dataclasses.replace(p, time_step_s=5e-7)).time_step_s == 5e-7
     with pytest.raises(InputError, match="particles.time_step_s"):
         choose_time_step(dataclasses.replace(p, time_step_s=1e-4))
+
+
+def test_cells_step_in_parallel_only_with_threads_to_spare():
+    """A big bed is stepped in parallel only when the layer found more than one numba thread
+    (a sweep gives each concurrent case its share of the cores)."""
+    bed = dk.allocate_bed(np.full(2, dk.PARALLEL_MIN_PARTICLES // 2 + 1))
+    prm = np.zeros(dk.N_PRM)
+    prm[dk.P_THREADS] = 1
+    assert not dk._parallel(bed, prm)
+    prm[dk.P_THREADS] = 2
+    assert dk._parallel(bed, prm)
+    assert not dk._parallel(dk.allocate_bed([dk.PARALLEL_MIN_PARTICLES + 10]), prm)  # one cell
+    assert not dk._parallel(dk.allocate_bed([10, 10]), prm)  # small
+
+
+def test_bed_records_the_callers_thread_count(design):
+    import numba
+
+    from mgsp_core.particles.bed import contact_parameters
+
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        prm = contact_parameters(design.particles, 4e-3, 1e-2, 1e-6, 9.81)
+        assert prm[dk.P_THREADS] == 1
+    finally:
+        numba.set_num_threads(before)

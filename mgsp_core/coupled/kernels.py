@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mgsp_core.particles.kernels import P_R, dem_step
+from mgsp_core.particles.kernels import cell_contacts, dem_step
 
 # ledger indices
 L_WORK_BASE = 0  # work done by the base on the structure [J]
@@ -257,22 +257,9 @@ def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench,
 @njit(cache=True)
 def contact_count(bed, prm):
     """Number of particle-particle and particle-wall contacts at the last DEM step."""
-    x, nb, nb_n, cell_start, planes = bed.x, bed.nb, bed.nb_n, bed.cell_start, bed.planes
-    r = prm[P_R]
     n_c = 0
-    for c in range(cell_start.shape[0] - 1):
-        for i in range(cell_start[c], cell_start[c + 1]):
-            for s in range(nb_n[i]):
-                j = nb[i, s]
-                d2 = 0.0
-                for k in range(3):
-                    d2 += (x[i, k] - x[j, k]) ** 2
-                if d2 < 4.0 * r * r:
-                    n_c += 1
-            for w in range(8):
-                d = planes[c, w, 0] * x[i, 0] + planes[c, w, 1] * x[i, 1] + planes[c, w, 2] * x[i, 2]
-                if d - planes[c, w, 3] > -r:
-                    n_c += 1
+    for c in range(bed.cell_start.shape[0] - 1):
+        n_c += cell_contacts(c, bed, prm)
     return n_c
 
 

@@ -25,6 +25,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from mgsp_core import cache
@@ -148,7 +149,8 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
                        time_step_s: float, gravity_m_s2: float, skin_m: float | None = None,
                        restitution: float | None = None,
                        wall_restitution: float | None = None) -> np.ndarray:
-    """The kernel parameter vector (N_PRM,) for these particles and cell.
+    """The kernel parameter vector (N_PRM,) for these particles and cell, with the caller's
+    numba thread count (which decides whether big beds are stepped in parallel).
 
     Sleeping (``p.sleep_fraction`` > 0): a quiet cell sleeps while its walls accelerate less
     than that fraction of g downward (lift-off) and of min(friction, wall friction, rolling
@@ -180,6 +182,7 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
         prm[base + 3] = c56 * (-beta) * math.sqrt(8.0 * gstar * math.sqrt(rs) * ms)
         prm[base + 4] = mu
         prm[base + 5] = p.rolling_friction * rs
+    prm[dk.P_THREADS] = numba.get_num_threads()
     if p.sleep_fraction > 0.0:
         prm[dk.P_SLEEP_AV] = p.sleep_fraction * gravity_m_s2
         resist = max(min(p.friction, p.wall_friction, p.rolling_friction), SLEEP_ROLL_FLOOR)
@@ -222,7 +225,10 @@ def _packings(p: Particles, prm: np.ndarray, wall_n: np.ndarray, cell_height_m: 
     sp2 = contact_parameters(dataclasses.replace(p, sleep_fraction=0.0), prm[dk.P_APO], cell_height_m,
                              settle_dt, prm[dk.P_G], restitution=SETTLE_RESTITUTION,
                              wall_restitution=SETTLE_RESTITUTION)
+    threads = sp2[dk.P_THREADS]
+    sp2[dk.P_THREADS] = 0.0  # not part of the key: the packings do not depend on it
     key = (sp2.tobytes(), wall_n.tobytes(), cell_height_m, fill, n_packings, per_cell, p.seed)
+    sp2[dk.P_THREADS] = threads
     if key in _PACK_CACHE:
         return _PACK_CACHE[key]
     path = _pack_cache_file(key)

@@ -16,8 +16,10 @@ move with the walls to within ``P_SLEEP_V``, the cell sleeps: its particles foll
 rigidly and load them with their weight and inertia only (a rigid added mass), with no
 contact search. Falling asleep sets the particles' velocities to the walls'; the kinetic
 energy this changes is booked as normal-contact dissipation, so the ledger stays closed.
-The contact state (overlaps, histories, Verlet list) is kept as it was, and the cell wakes
-in the first step whose wall acceleration crosses a limit.
+Asleep, a cell is carried by its particles' mass moments (``cell_mom``): their wrench and
+energy follow from the walls' motion alone, and the particle arrays are brought to the
+walls' pose only when the cell wakes, in the first step whose wall acceleration crosses a
+limit. The contact state (overlaps, histories, Verlet list) is kept as it was.
 
 Frames.  Each cell c has a *cell frame*: inertial, axes parallel to the platform frame
 at rest, origin at the cell's rest centre ``cell_pos[c]`` (global, metres; its z is the
@@ -68,7 +70,8 @@ P_SLEEP_AV = 20  # downward wall acceleration below which a cell may sleep [m/s^
 P_SLEEP_AH = 21  # horizontal wall acceleration below which a cell may sleep [m/s^2]
 P_SLEEP_V = 22  # particle speed relative to the walls below which a cell is quiet [m/s]
 P_SLEEP_N = 23  # steps a cell's walls must stay below the limits before it may sleep [-]
-N_PRM = 24
+P_THREADS = 24  # numba threads the caller runs with (see _parallel) [-]
+N_PRM = 25
 
 #: maximum number of Verlet neighbours j > i of one particle
 MAX_NB = 32
@@ -105,11 +108,18 @@ BED_FIELDS = (
     "status",  # (C,) int32: 0 ok, 1 neighbour list overflow
     "sleep",  # (C,) int32: 1 the cell sleeps (moves rigidly with its walls), 0 awake
     "calm",  # (C,) int64: steps in a row the cell's walls have stayed below the sleep limits
-    "cell_u",  # (C,6) the cell's displacement dc [m] and rotation [rad] at the last step
+    "cell_u",  # (C,6) the cell pose (displacement dc [m], rotation [rad]) the positions x are at
+    # (C,12) a sleeping cell's walls at the last step: pose dc [m], rotation [rad], velocity of
+    # the cell-frame origin [m/s], angular velocity [rad/s]
+    "cell_wall",
+    # (C,11) a sleeping cell's particles at pose cell_u: first moment sum m x [kg m], second
+    # moments sum m x x^T (xx, yy, zz, xy, xz, yz) [kg m^2], energy at the last step [J],
+    # contacts when it fell asleep
+    "cell_mom",
 )
 #: fields that make up the restorable state (the rest is scratch)
 STATE_FIELDS = ("x", "v", "w", "f", "tq", "nb", "nb_n", "xi_p", "xi_w", "x_ref",
-                "cell_un", "cell_ut", "sleep", "calm", "cell_u")
+                "cell_un", "cell_ut", "sleep", "calm", "cell_u", "cell_wall", "cell_mom")
 #: names of the arrays of a :class:`Geom`, in order
 GEOM_FIELDS = (
     "cell_pos",  # (C,3) global rest position of each cell centre [m]
@@ -573,81 +583,126 @@ def _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
 
 
 @njit(cache=True, inline="always")
-def _sleep_step(c, s0, s1, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz):
-    """Move the sleeping cell c's particles rigidly with its walls to the displacement dc [m]
-    and rotation u[3:] [rad], at the walls' velocity (vc at the cell-frame origin, angular
-    velocity o); each particle's load (``f``, ``tq``) is what its rigid motion needs (mass
-    times acceleration), the walls' wrench the reaction of that load less the weight, the walls' work the change of the cell's
-    kinetic and potential energy."""
-    x, v, w, f, tq = bed.x, bed.v, bed.w, bed.f, bed.tq
+def _first_moment(c, bed, prm, dcx, dcy, dcz, tx, ty, tz):
+    """Sum m x [kg m] of sleeping cell c's particles carried rigidly from the pose cell_u to
+    the pose dc [m], rotation t [rad] (x -> x + delta dc + delta t x (x - dc_u))."""
     cu = bed.cell_u
-    m = prm[P_M]
-    ip = prm[P_I]
+    mom = bed.cell_mom
+    mass = prm[P_M] * (bed.cell_start[c + 1] - bed.cell_start[c])
+    rx, ry, rz = _cross(tx - cu[c, 3], ty - cu[c, 4], tz - cu[c, 5], mom[c, 0] - mass * cu[c, 0],
+                        mom[c, 1] - mass * cu[c, 1], mom[c, 2] - mass * cu[c, 2])
+    return (mom[c, 0] + mass * (dcx - cu[c, 0]) + rx, mom[c, 1] + mass * (dcy - cu[c, 1]) + ry,
+            mom[c, 2] + mass * (dcz - cu[c, 2]) + rz)
+
+
+@njit(cache=True, inline="always")
+def _inertia_times(mom, c, ax, ay, az):
+    """(tr(Q) I - Q) a for the second moments Q of sleeping cell c (sum m (|x|^2 a - x (x.a)))."""
+    qxx, qyy, qzz, qxy, qxz, qyz = mom[c, 3], mom[c, 4], mom[c, 5], mom[c, 6], mom[c, 7], mom[c, 8]
+    return ((qyy + qzz) * ax - qxy * ay - qxz * az, (qxx + qzz) * ay - qxy * ax - qyz * az,
+            (qxx + qyy) * az - qxz * ax - qyz * ay)
+
+
+@njit(cache=True, inline="always")
+def _rigid_energy(c, bed, geom, prm):
+    """Kinetic (translation, rotation) and gravitational energy [J] of sleeping cell c's
+    particles moving rigidly with its walls at ``cell_wall[c]``."""
+    cw = bed.cell_wall
+    n = bed.cell_start[c + 1] - bed.cell_start[c]
+    mass = prm[P_M] * n
+    sx, sy, sz = _first_moment(c, bed, prm, cw[c, 0], cw[c, 1], cw[c, 2], cw[c, 3], cw[c, 4], cw[c, 5])
+    vx, vy, vz, ox, oy, oz = cw[c, 6], cw[c, 7], cw[c, 8], cw[c, 9], cw[c, 10], cw[c, 11]
+    px, py, pz = _cross(ox, oy, oz, sx, sy, sz)
+    jx, jy, jz = _inertia_times(bed.cell_mom, c, ox, oy, oz)
+    kt = 0.5 * mass * (vx * vx + vy * vy + vz * vz) + vx * px + vy * py + vz * pz \
+        + 0.5 * (ox * jx + oy * jy + oz * jz)
+    kr = 0.5 * n * prm[P_I] * (ox * ox + oy * oy + oz * oz)
+    return kt, kr, prm[P_G] * (sz + mass * geom.cell_pos[c, 2])
+
+
+@njit(cache=True, inline="always")
+def _keep_wall(c, cell_wall, dcx, dcy, dcz, u, vcx, vcy, vcz, ox, oy, oz):
+    cell_wall[c, 0] = dcx
+    cell_wall[c, 1] = dcy
+    cell_wall[c, 2] = dcz
+    cell_wall[c, 3] = u[3]
+    cell_wall[c, 4] = u[4]
+    cell_wall[c, 5] = u[5]
+    cell_wall[c, 6] = vcx
+    cell_wall[c, 7] = vcy
+    cell_wall[c, 8] = vcz
+    cell_wall[c, 9] = ox
+    cell_wall[c, 10] = oy
+    cell_wall[c, 11] = oz
+
+
+@njit(cache=True, inline="always")
+def _sleep_step(c, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz):
+    """Sleeping cell c follows its walls to the pose dc [m], rotation u[3:] [rad], velocity vc
+    at the cell-frame origin [m/s], angular velocity o [rad/s], acceleration udd of the
+    platform: the walls carry the particles' weight and what their rigid motion needs, and do
+    the work that changes the particles' kinetic and potential energy (from the mass moments;
+    the particle arrays stay at the pose cell_u)."""
+    mom = bed.cell_mom
+    n = bed.cell_start[c + 1] - bed.cell_start[c]
+    mass = prm[P_M] * n
     g = prm[P_G]
-    cz = geom.cell_pos[c, 2]
-    lx = geom.cell_pos[c, 0] - p_ref[0]
-    ly = geom.cell_pos[c, 1] - p_ref[1]
-    lz = geom.cell_pos[c, 2] - p_ref[2]
-    bx, by, bz = _cross(udd[3], udd[4], udd[5], lx, ly, lz)
+    bx, by, bz = _cross(udd[3], udd[4], udd[5], geom.cell_pos[c, 0] - p_ref[0],
+                        geom.cell_pos[c, 1] - p_ref[1], geom.cell_pos[c, 2] - p_ref[2])
     acx = udd[0] + bx
     acy = udd[1] + by
     acz = udd[2] + bz
-    ddx = dcx - cu[c, 0]
-    ddy = dcy - cu[c, 1]
-    ddz = dcz - cu[c, 2]
-    dtx = u[3] - cu[c, 3]
-    dty = u[4] - cu[c, 4]
-    dtz = u[5] - cu[c, 5]
-    e0 = 0.0
-    e1 = 0.0
-    fwx = 0.0
-    fwy = 0.0
-    fwz = 0.0
-    mwx = 0.0
-    mwy = 0.0
-    mwz = 0.0
+    sx, sy, sz = _first_moment(c, bed, prm, dcx, dcy, dcz, u[3], u[4], u[5])
+    # load on the particles less their weight: sum m (a_c + alpha x (x)) + m g e_z
+    qx, qy, qz = _cross(udd[3], udd[4], udd[5], sx, sy, sz)
+    fx = mass * acx + qx
+    fy = mass * acy + qy
+    fz = mass * (acz + g) + qz
+    # its moment about the cell-frame origin: S x (a_c + g e_z) + (tr Q - Q) alpha + spin
+    mx, my, mz = _cross(sx, sy, sz, acx, acy, acz + g)
+    jx, jy, jz = _inertia_times(mom, c, udd[3], udd[4], udd[5])
+    ip = n * prm[P_I]
+    cw = bed.cell_wr
+    cw[c, 0] = -fx
+    cw[c, 1] = -fy
+    cw[c, 2] = -fz
+    cw[c, 3] = -(mx + jx + ip * udd[3])
+    cw[c, 4] = -(my + jy + ip * udd[4])
+    cw[c, 5] = -(mz + jz + ip * udd[5])
+    _keep_wall(c, bed.cell_wall, dcx, dcy, dcz, u, vcx, vcy, vcz, ox, oy, oz)
+    kt, kr, pe = _rigid_energy(c, bed, geom, prm)
+    e = kt + kr + pe
+    bed.cell_en[c, A_WORK] = e - mom[c, 9]
+    mom[c, 9] = e
+
+
+@njit(cache=True, inline="always")
+def _wake(c, s0, s1, bed, prm):
+    """Bring sleeping cell c's particles to its walls' last pose and velocity
+    (``cell_wall[c]``), the pose they are at (``cell_u[c]``) updated."""
+    x, v, w = bed.x, bed.v, bed.w
+    cu = bed.cell_u
+    cw = bed.cell_wall
+    ddx = cw[c, 0] - cu[c, 0]
+    ddy = cw[c, 1] - cu[c, 1]
+    ddz = cw[c, 2] - cu[c, 2]
+    dtx = cw[c, 3] - cu[c, 3]
+    dty = cw[c, 4] - cu[c, 4]
+    dtz = cw[c, 5] - cu[c, 5]
     for i in range(s0, s1):
-        e0 += (0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
-               + 0.5 * ip * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
-               + m * g * (x[i, 2] + cz))
         rx, ry, rz = _cross(dtx, dty, dtz, x[i, 0] - cu[c, 0], x[i, 1] - cu[c, 1], x[i, 2] - cu[c, 2])
         x[i, 0] += ddx + rx
         x[i, 1] += ddy + ry
         x[i, 2] += ddz + rz
-        qx, qy, qz = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
-        v[i, 0] = vcx + qx
-        v[i, 1] = vcy + qy
-        v[i, 2] = vcz + qz
-        w[i, 0] = ox
-        w[i, 1] = oy
-        w[i, 2] = oz
-        ax, ay, az = _cross(udd[3], udd[4], udd[5], x[i, 0], x[i, 1], x[i, 2])
-        f[i, 0] = m * (acx + ax)
-        f[i, 1] = m * (acy + ay)
-        f[i, 2] = m * (acz + az)
-        tq[i, 0] = ip * udd[3]
-        tq[i, 1] = ip * udd[4]
-        tq[i, 2] = ip * udd[5]
-        # the walls carry the particle: its load less its weight
-        fcz = f[i, 2] + m * g
-        fwx -= f[i, 0]
-        fwy -= f[i, 1]
-        fwz -= fcz
-        px, py, pz = _cross(x[i, 0], x[i, 1], x[i, 2], f[i, 0], f[i, 1], fcz)
-        mwx -= px + tq[i, 0]
-        mwy -= py + tq[i, 1]
-        mwz -= pz + tq[i, 2]
-        e1 += (0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
-               + 0.5 * ip * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
-               + m * g * (x[i, 2] + cz))
-    cw = bed.cell_wr
-    cw[c, 0] = fwx
-    cw[c, 1] = fwy
-    cw[c, 2] = fwz
-    cw[c, 3] = mwx
-    cw[c, 4] = mwy
-    cw[c, 5] = mwz
-    bed.cell_en[c, A_WORK] = e1 - e0
+        qx, qy, qz = _cross(cw[c, 9], cw[c, 10], cw[c, 11], x[i, 0], x[i, 1], x[i, 2])
+        v[i, 0] = cw[c, 6] + qx
+        v[i, 1] = cw[c, 7] + qy
+        v[i, 2] = cw[c, 8] + qz
+        w[i, 0] = cw[c, 9]
+        w[i, 1] = cw[c, 10]
+        w[i, 2] = cw[c, 11]
+    for k in range(6):
+        cu[c, k] = cw[c, k]
 
 
 @njit(cache=True)
@@ -672,11 +727,12 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
         cell_en[c, k] = 0.0
     if s1 == s0:
         return
-    dcx, dcy, dcz = _cell_planes(c, geom, prm, p_ref, u, planes)
     # velocity of the cell-frame origin and angular velocity of the walls
     ox, oy, oz = ud[3], ud[4], ud[5]
-    ex, ey, ez = _cross(ox, oy, oz, cell_pos[c, 0] - p_ref[0], cell_pos[c, 1] - p_ref[1],
-                        cell_pos[c, 2] - p_ref[2])
+    lx = cell_pos[c, 0] - p_ref[0]
+    ly = cell_pos[c, 1] - p_ref[1]
+    lz = cell_pos[c, 2] - p_ref[2]
+    ex, ey, ez = _cross(ox, oy, oz, lx, ly, lz)
     vcx = ud[0] + ex
     vcy = ud[1] + ey
     vcz = ud[2] + ez
@@ -685,12 +741,14 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
     if sleeps:
         bed.calm[c] = bed.calm[c] + 1 if calm else 0
     if sleeps and bed.sleep[c] == 1:
-        if calm:
-            _sleep_step(c, s0, s1, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz,
-                        ox, oy, oz)
-            _keep_cell_u(c, bed.cell_u, dcx, dcy, dcz, u)
+        if calm:  # (the cell's wall planes are not needed: they are made when it wakes)
+            rx, ry, rz = _cross(u[3], u[4], u[5], lx, ly, lz)
+            _sleep_step(c, bed, geom, prm, p_ref, u, udd, u[0] + rx, u[1] + ry, u[2] + rz,
+                        vcx, vcy, vcz, ox, oy, oz)
             return
+        _wake(c, s0, s1, bed, prm)
         bed.sleep[c] = 0
+    dcx, dcy, dcz = _cell_planes(c, geom, prm, p_ref, u, planes)
     if advance:
         need = _kick_drift(s0, s1, x, v, w, f, tq, bed.x_ref, prm, dcx, dcy, dcz)
     else:
@@ -712,17 +770,49 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
     if advance:
         _keep_cell_u(c, bed.cell_u, dcx, dcy, dcz, u)
     if calm and bed.calm[c] >= prm[P_SLEEP_N] and _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
-        _fall_asleep(c, s0, s1, x, v, w, prm, cell_en, vcx, vcy, vcz, ox, oy, oz)
+        _fall_asleep(c, s0, s1, bed, geom, prm, vcx, vcy, vcz, ox, oy, oz)
+        _keep_wall(c, bed.cell_wall, dcx, dcy, dcz, u, vcx, vcy, vcz, ox, oy, oz)
+        kt, kr, pe = _rigid_energy(c, bed, geom, prm)
+        bed.cell_mom[c, 9] = kt + kr + pe
         bed.sleep[c] = 1
 
 
+@njit(cache=True)
+def cell_contacts(c, bed, prm):
+    """Particle-particle and particle-wall contacts of cell c at the last DEM step (for a
+    sleeping cell, when it fell asleep: its contacts do not change)."""
+    if bed.sleep[c] == 1:
+        return int(bed.cell_mom[c, 10])
+    x, nb, nb_n, planes = bed.x, bed.nb, bed.nb_n, bed.planes
+    r = prm[P_R]
+    n_c = 0
+    for i in range(bed.cell_start[c], bed.cell_start[c + 1]):
+        for s in range(nb_n[i]):
+            j = nb[i, s]
+            d2 = 0.0
+            for k in range(3):
+                d2 += (x[i, k] - x[j, k]) ** 2
+            if d2 < 4.0 * r * r:
+                n_c += 1
+        for w in range(8):
+            d = planes[c, w, 0] * x[i, 0] + planes[c, w, 1] * x[i, 1] + planes[c, w, 2] * x[i, 2]
+            if d - planes[c, w, 3] > -r:
+                n_c += 1
+    return n_c
+
+
 @njit(cache=True, inline="always")
-def _fall_asleep(c, s0, s1, x, v, w, prm, cell_en, vcx, vcy, vcz, ox, oy, oz):
+def _fall_asleep(c, s0, s1, bed, geom, prm, vcx, vcy, vcz, ox, oy, oz):
     """Give particles s0:s1 their walls' velocity (vc at the cell-frame origin, angular
-    velocity o); the kinetic energy this removes [J] is booked as normal dissipation of cell c."""
+    velocity o), the kinetic energy this removes [J] booked as normal dissipation of cell c;
+    record their mass moments and contacts in ``cell_mom[c]``."""
+    x, v, w = bed.x, bed.v, bed.w
+    mom = bed.cell_mom
     m = prm[P_M]
     ip = prm[P_I]
     de = 0.0
+    for k in range(9):
+        mom[c, k] = 0.0
     for i in range(s0, s1):
         ax, ay, az = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
         rx = vcx + ax
@@ -738,7 +828,17 @@ def _fall_asleep(c, s0, s1, x, v, w, prm, cell_en, vcx, vcy, vcz, ox, oy, oz):
         w[i, 0] = ox
         w[i, 1] = oy
         w[i, 2] = oz
-    cell_en[c, A_DN] += de
+        mom[c, 0] += m * x[i, 0]
+        mom[c, 1] += m * x[i, 1]
+        mom[c, 2] += m * x[i, 2]
+        mom[c, 3] += m * x[i, 0] * x[i, 0]
+        mom[c, 4] += m * x[i, 1] * x[i, 1]
+        mom[c, 5] += m * x[i, 2] * x[i, 2]
+        mom[c, 6] += m * x[i, 0] * x[i, 1]
+        mom[c, 7] += m * x[i, 0] * x[i, 2]
+        mom[c, 8] += m * x[i, 1] * x[i, 2]
+    bed.cell_en[c, A_DN] += de
+    mom[c, 10] = cell_contacts(c, bed, prm)
 
 
 @njit(cache=True, inline="always")
@@ -757,10 +857,14 @@ PARALLEL_MIN_PARTICLES = 1500
 
 
 @njit(cache=True)
-def _parallel(bed):
-    """Whether the bed's cells are stepped in parallel (see PARALLEL_MIN_PARTICLES)."""
+def _parallel(bed, prm):
+    """Whether the bed's cells are stepped in parallel: more than one cell, at least
+    PARALLEL_MIN_PARTICLES particles and more than one thread in ``prm[P_THREADS]`` (the
+    layer writes the caller's ``numba.get_num_threads()`` there; a sweep gives each of its
+    concurrent cases its share of the cores, so that no thread spins on a core that another
+    case needs)."""
     ncell = bed.cell_start.shape[0] - 1
-    return ncell > 1 and bed.cell_start[ncell] >= PARALLEL_MIN_PARTICLES
+    return ncell > 1 and bed.cell_start[ncell] >= PARALLEL_MIN_PARTICLES and prm[P_THREADS] > 1.0
 
 
 @njit(cache=True, parallel=True)
@@ -771,7 +875,7 @@ def _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance):
 
 @njit(cache=True)
 def _all_cells(bed, geom, prm, p_ref, u, ud, udd, advance):
-    if _parallel(bed):
+    if _parallel(bed, prm):
         _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance)
     else:
         for c in range(bed.cell_start.shape[0] - 1):
@@ -855,7 +959,10 @@ def dem_prime(bed, geom, prm, p_ref, u, ud, out):
 def _cell_energy(c, bed, geom, prm, wt):
     """Energies of cell c times its weight wt [-]: (translational kinetic, rotational
     kinetic, gravitational potential (z of the global rest frame), normal elastic,
-    tangential spring) [J]."""
+    tangential spring) [J]; a sleeping cell's from its mass moments."""
+    if bed.sleep[c] == 1:
+        kt, kr, pe = _rigid_energy(c, bed, geom, prm)
+        return wt * kt, wt * kr, wt * pe, wt * bed.cell_un[c], wt * bed.cell_ut[c]
     x, v, w = bed.x, bed.v, bed.w
     cell_pos = geom.cell_pos
     m = prm[P_M]
@@ -890,7 +997,10 @@ def bed_energy(bed, geom, prm, out):
 @njit(cache=True)
 def _cell_escape(c, bed, worst):
     """The larger of worst and the largest distance [m] by which a particle centre of cell c
-    lies outside one of the cell's current wall planes (``planes[c]``)."""
+    lies outside one of the cell's current wall planes (``planes[c]``); a sleeping cell's
+    particles move with its walls."""
+    if bed.sleep[c] == 1:
+        return worst
     x = bed.x
     planes = bed.planes
     for i in range(bed.cell_start[c], bed.cell_start[c + 1]):
@@ -969,7 +1079,7 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     u = np.zeros((ncell, 6))
     ud = np.zeros((ncell, 6))
     udd = np.zeros((ncell, 6))
-    if _parallel(bed):
+    if _parallel(bed, prm):
         _shake_parallel(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
                         cell_hist, check_escape, cell_worst, u, ud, udd)
     else:
@@ -1016,5 +1126,5 @@ def allocate_bed(counts) -> Bed:
         planes=np.zeros((ncell, 8, 4)), nb_tmp=np.full((ncell, MAX_NB), -1, dtype=np.int32),
         xi_tmp=np.zeros((ncell, MAX_NB, 3)), status=np.zeros(ncell, dtype=np.int32),
         sleep=np.zeros(ncell, dtype=np.int32), calm=np.zeros(ncell, dtype=np.int64),
-        cell_u=np.zeros((ncell, 6)),
+        cell_u=np.zeros((ncell, 6)), cell_wall=np.zeros((ncell, 12)), cell_mom=np.zeros((ncell, 11)),
     )
