@@ -48,3 +48,23 @@ def test_digest_follows_content_and_names_of_every_source(tmp_path):
     f = pkg / "config.py"
     f.write_text(f.read_text() + "\n# changed\n")
     assert cache.source_digest(pkg) not in (d0, d1)
+
+
+def test_restitution_calibration_is_kept_exactly_on_disk(monkeypatch, tmp_path):
+    """The damping calibration (seconds of ODE solves) is read back bit for bit, and a
+    damaged file is calibrated again."""
+    from mgsp_core.particles import bed
+
+    monkeypatch.setenv("MGSP_CACHE", str(tmp_path))
+    bed.damping_beta.cache_clear()
+    try:
+        beta = bed.damping_beta(0.55)
+        (path,) = (tmp_path / "restitution").glob("beta-*.txt")
+        bed.damping_beta.cache_clear()
+        assert bed.damping_beta(0.55) == beta  # from the file
+        path.write_text("garbage")
+        bed.damping_beta.cache_clear()
+        assert bed.damping_beta(0.55) == beta  # calibrated again
+        assert float.fromhex(path.read_text()) == beta
+    finally:
+        bed.damping_beta.cache_clear()

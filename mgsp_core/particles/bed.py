@@ -86,14 +86,36 @@ def rebound_ratio(beta: float) -> float:
 
 @functools.lru_cache(maxsize=64)
 def damping_beta(restitution: float) -> float:
-    """The damping ``beta`` (< 0) for which the clipped Hertz contact rebounds with ratio e."""
-    from scipy.optimize import brentq
+    """The damping ``beta`` (< 0) for which the clipped Hertz contact rebounds with ratio e.
 
+    The calibration takes seconds (a root search over ODE solves), so its result is kept on
+    disk beside the packings, exactly (a hexadecimal float), per restitution and package
+    content; an unwritable cache only means calibrating again."""
     e = float(restitution)
     if not 0.0 < e <= 1.0:
         raise InputError(f"restitution = {e!r}: must lie in (0, 1]")
     if e == 1.0:
         return 0.0
+    path = cache.root() / "restitution" / f"beta-{_package_digest()}-{e.hex()}.txt"
+    try:
+        return float.fromhex(path.read_text().strip())
+    except (OSError, ValueError):
+        pass
+    beta = _calibrate_beta(e)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
+        tmp.write_text(beta.hex())
+        tmp.replace(path)
+    except OSError:
+        pass
+    return beta
+
+
+def _calibrate_beta(e: float) -> float:
+    """Root search of :func:`damping_beta` for a restitution 0 < e < 1."""
+    from scipy.optimize import brentq
+
     b0 = math.log(e) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
     lo = b0
     while rebound_ratio(lo) > e:
