@@ -622,12 +622,7 @@ def _rigid_energy(c, bed, geom, prm):
 
 @njit(cache=True, inline="always")
 def _keep_wall(c, cell_wall, dcx, dcy, dcz, u, vcx, vcy, vcz, ox, oy, oz):
-    cell_wall[c, 0] = dcx
-    cell_wall[c, 1] = dcy
-    cell_wall[c, 2] = dcz
-    cell_wall[c, 3] = u[3]
-    cell_wall[c, 4] = u[4]
-    cell_wall[c, 5] = u[5]
+    _keep_cell_u(c, cell_wall, dcx, dcy, dcz, u)
     cell_wall[c, 6] = vcx
     cell_wall[c, 7] = vcy
     cell_wall[c, 8] = vcz
@@ -843,6 +838,7 @@ def _fall_asleep(c, s0, s1, bed, geom, prm, vcx, vcy, vcz, ox, oy, oz):
 
 @njit(cache=True, inline="always")
 def _keep_cell_u(c, cell_u, dcx, dcy, dcz, u):
+    """cell_u[c, :6] = the pose: displacement dc [m], rotation u[3:] [rad]."""
     cell_u[c, 0] = dcx
     cell_u[c, 1] = dcy
     cell_u[c, 2] = dcz
