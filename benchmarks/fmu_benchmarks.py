@@ -184,7 +184,7 @@ def wall_per_simulated_second(fmu: Path, fill: float, repeats: int, duration_s: 
         s.exitInitializationMode()
         t = 0.0
         t0 = time.perf_counter()
-        for _ in range(int(round(duration_s / h))):
+        for _ in range(round(duration_s / h)):
             s.setReal([vr["base_z"], vr["base_vz"], vr["base_az"]],
                       [amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)])
             s.doStep(t, h)
