@@ -23,8 +23,8 @@ def test_each_variant_changes_one_setting(base):
     assert set(v) == {"base", *VARIANTS}
     assert v["base"] == base
     cells = base.parameters.get("representative_cells", 19)
-    modulus = base.parameters["particle_youngs_modulus"]
     p = default_design().particles
+    modulus = base.parameters.get("particle_youngs_modulus", p.youngs_modulus_pa)
     dt = choose_time_step(dataclasses.replace(p, youngs_modulus_pa=modulus)).time_step_s
     assert auto_dem_time_step(base.parameters) == dt
     if base.excitation == "swept":
