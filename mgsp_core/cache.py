@@ -19,7 +19,7 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ["root", "source_digest", "numba_dir", "configure_numba"]
+__all__ = ["root", "source_digest", "numba_dir", "configure_numba", "store"]
 
 #: file types whose content makes a package's digest
 _DIGESTED = (".py", ".toml")
@@ -59,3 +59,15 @@ def configure_numba(package_dir: Path | str) -> None:
     numba = sys.modules.get("numba")
     if numba is not None:  # imported by the host already: its configuration was read
         numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+
+
+def store(path: Path, write) -> None:
+    """Write a cache file atomically: ``write(tmp)`` into a temporary beside `path`, then rename.
+    An unwritable cache is no error (the value is computed again next time)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp{path.suffix}")
+        write(tmp)
+        tmp.replace(path)
+    except OSError:
+        pass

@@ -21,7 +21,6 @@ import dataclasses
 import functools
 import hashlib
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,13 +101,7 @@ def damping_beta(restitution: float) -> float:
     except (OSError, ValueError):
         pass
     beta = _calibrate_beta(e)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
-        tmp.write_text(beta.hex())
-        tmp.replace(path)
-    except OSError:
-        pass
+    cache.store(path, lambda tmp: tmp.write_text(beta.hex()))
     return beta
 
 
@@ -247,10 +240,9 @@ def _packings(p: Particles, prm: np.ndarray, wall_n: np.ndarray, cell_height_m: 
     sp2 = contact_parameters(dataclasses.replace(p, sleep_fraction=0.0), prm[dk.P_APO], cell_height_m,
                              settle_dt, prm[dk.P_G], restitution=SETTLE_RESTITUTION,
                              wall_restitution=SETTLE_RESTITUTION)
-    threads = sp2[dk.P_THREADS]
-    sp2[dk.P_THREADS] = 0.0  # not part of the key: the packings do not depend on it
-    key = (sp2.tobytes(), wall_n.tobytes(), cell_height_m, fill, n_packings, per_cell, p.seed)
-    sp2[dk.P_THREADS] = threads
+    keyed = sp2.copy()
+    keyed[dk.P_THREADS] = 0.0  # not part of the key: the packings do not depend on it
+    key = (keyed.tobytes(), wall_n.tobytes(), cell_height_m, fill, n_packings, per_cell, p.seed)
     if key in _PACK_CACHE:
         return _PACK_CACHE[key]
     path = _pack_cache_file(key)
@@ -263,14 +255,10 @@ def _packings(p: Particles, prm: np.ndarray, wall_n: np.ndarray, cell_height_m: 
                                                                      cell_height_m, p.seed)
         beds = packing.settle(sp2, wall_n, n, n_packings if n else 1, cell_height_m, p.seed)
         found = (n, beds)
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
-            np.savez(tmp, n=n, positions_m=beds.positions_m, bed_height_m=beds.bed_height_m,
-                     solid_fraction=beds.solid_fraction, settle_time_s=beds.settle_time_s)
-            tmp.replace(path)
-        except OSError:
-            pass  # no writable cache: settle again next time
+        cache.store(path, lambda tmp: np.savez(tmp, n=n, positions_m=beds.positions_m,
+                                               bed_height_m=beds.bed_height_m,
+                                               solid_fraction=beds.solid_fraction,
+                                               settle_time_s=beds.settle_time_s))
     _PACK_CACHE[key] = found
     return found
 

@@ -138,22 +138,23 @@ def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
+@njit(cache=True, inline="always")
+def _cell_displacement(c, geom, p_ref, u):
+    """Displacement (3) [m] of cell c's centre under the rigid motion u about p_ref."""
+    rx, ry, rz = _cross(u[3], u[4], u[5], geom.cell_pos[c, 0] - p_ref[0],
+                        geom.cell_pos[c, 1] - p_ref[1], geom.cell_pos[c, 2] - p_ref[2])
+    return u[0] + rx, u[1] + ry, u[2] + rz
+
+
 @njit(cache=True)
 def _cell_planes(c, geom, prm, p_ref, u, planes):
     """Wall planes of cell c displaced by the rigid motion u into planes[c]; returns the
     cell's displacement (3) [m]."""
-    cell_pos = geom.cell_pos
     wall_n = geom.wall_n
     apo = prm[P_APO]
     hh = prm[P_HH]
-    lx = cell_pos[c, 0] - p_ref[0]
-    ly = cell_pos[c, 1] - p_ref[1]
-    lz = cell_pos[c, 2] - p_ref[2]
     tx, ty, tz = u[3], u[4], u[5]
-    rx, ry, rz = _cross(tx, ty, tz, lx, ly, lz)
-    dcx = u[0] + rx
-    dcy = u[1] + ry
-    dcz = u[2] + rz
+    dcx, dcy, dcz = _cell_displacement(c, geom, p_ref, u)
     for k in range(8):
         if k < 6:
             n0x, n0y, n0z = wall_n[c, k, 0], wall_n[c, k, 1], wall_n[c, k, 2]
@@ -672,7 +673,7 @@ def _sleep_step(c, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz, 
 
 
 @njit(cache=True, inline="always")
-def _wake(c, s0, s1, bed, prm):
+def _wake(c, s0, s1, bed):
     """Bring sleeping cell c's particles to its walls' last pose and velocity
     (``cell_wall[c]``), the pose they are at (``cell_u[c]``) updated."""
     x, v, w = bed.x, bed.v, bed.w
@@ -724,10 +725,8 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
         return
     # velocity of the cell-frame origin and angular velocity of the walls
     ox, oy, oz = ud[3], ud[4], ud[5]
-    lx = cell_pos[c, 0] - p_ref[0]
-    ly = cell_pos[c, 1] - p_ref[1]
-    lz = cell_pos[c, 2] - p_ref[2]
-    ex, ey, ez = _cross(ox, oy, oz, lx, ly, lz)
+    ex, ey, ez = _cross(ox, oy, oz, cell_pos[c, 0] - p_ref[0], cell_pos[c, 1] - p_ref[1],
+                        cell_pos[c, 2] - p_ref[2])
     vcx = ud[0] + ex
     vcy = ud[1] + ey
     vcz = ud[2] + ez
@@ -737,11 +736,10 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
         bed.calm[c] = bed.calm[c] + 1 if calm else 0
     if sleeps and bed.sleep[c] == 1:
         if calm:  # (the cell's wall planes are not needed: they are made when it wakes)
-            rx, ry, rz = _cross(u[3], u[4], u[5], lx, ly, lz)
-            _sleep_step(c, bed, geom, prm, p_ref, u, udd, u[0] + rx, u[1] + ry, u[2] + rz,
-                        vcx, vcy, vcz, ox, oy, oz)
+            dcx, dcy, dcz = _cell_displacement(c, geom, p_ref, u)
+            _sleep_step(c, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz)
             return
-        _wake(c, s0, s1, bed, prm)
+        _wake(c, s0, s1, bed)
         bed.sleep[c] = 0
     dcx, dcy, dcz = _cell_planes(c, geom, prm, p_ref, u, planes)
     if advance:
@@ -765,11 +763,7 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
     if advance:
         _keep_cell_u(c, bed.cell_u, dcx, dcy, dcz, u)
     if calm and bed.calm[c] >= prm[P_SLEEP_N] and _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
-        _fall_asleep(c, s0, s1, bed, geom, prm, vcx, vcy, vcz, ox, oy, oz)
-        _keep_wall(c, bed.cell_wall, dcx, dcy, dcz, u, vcx, vcy, vcz, ox, oy, oz)
-        kt, kr, pe = _rigid_energy(c, bed, geom, prm)
-        bed.cell_mom[c, 9] = kt + kr + pe
-        bed.sleep[c] = 1
+        _fall_asleep(c, s0, s1, bed, geom, prm, u, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz)
 
 
 @njit(cache=True)
@@ -797,10 +791,11 @@ def cell_contacts(c, bed, prm):
 
 
 @njit(cache=True, inline="always")
-def _fall_asleep(c, s0, s1, bed, geom, prm, vcx, vcy, vcz, ox, oy, oz):
-    """Give particles s0:s1 their walls' velocity (vc at the cell-frame origin, angular
-    velocity o), the kinetic energy this removes [J] booked as normal dissipation of cell c;
-    record their mass moments and contacts in ``cell_mom[c]``."""
+def _fall_asleep(c, s0, s1, bed, geom, prm, u, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz):
+    """Put cell c to sleep at the walls' pose (displacement dc [m], rotation u[3:] [rad]):
+    give particles s0:s1 the walls' velocity (vc at the cell-frame origin, angular velocity
+    o), the kinetic energy this removes [J] booked as normal dissipation; record the walls in
+    ``cell_wall[c]`` and the particles' mass moments, contacts and energy in ``cell_mom[c]``."""
     x, v, w = bed.x, bed.v, bed.w
     mom = bed.cell_mom
     m = prm[P_M]
@@ -834,6 +829,10 @@ def _fall_asleep(c, s0, s1, bed, geom, prm, vcx, vcy, vcz, ox, oy, oz):
         mom[c, 8] += m * x[i, 1] * x[i, 2]
     bed.cell_en[c, A_DN] += de
     mom[c, 10] = cell_contacts(c, bed, prm)
+    _keep_wall(c, bed.cell_wall, dcx, dcy, dcz, u, vcx, vcy, vcz, ox, oy, oz)
+    kt, kr, pe = _rigid_energy(c, bed, geom, prm)
+    mom[c, 9] = kt + kr + pe
+    bed.sleep[c] = 1
 
 
 @njit(cache=True, inline="always")
