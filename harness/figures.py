@@ -78,12 +78,13 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_labe
     """Log magnitude over frequency, one curve per fill fraction; writes a PNG."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    marker = "o" if data.frequency.size <= 100 else None  # stepped sines: show the steps
     open_label = "open marker: step not settled"
     for fill, mag in data.magnitude.items():
-        (line,) = ax.semilogy(data.frequency, mag, lw=1.1, marker=marker, ms=3,
+        has = np.isfinite(mag)  # nan: no step of this case there (refined peaks)
+        marker = "o" if has.sum() <= 100 else None  # stepped sines: show the steps
+        (line,) = ax.semilogy(data.frequency[has], mag[has], lw=1.1, marker=marker, ms=3,
                               label=zero_fill_label if fill == 0 else f"{100 * fill:g} % fill")
-        bad = ~data.settled[fill] if fill in data.settled else np.zeros(mag.size, dtype=bool)
+        bad = has & ~data.settled[fill] if fill in data.settled else np.zeros(mag.size, dtype=bool)
         if bad.any() and fill > 0:
             ax.semilogy(data.frequency[bad], mag[bad], ls="none", marker="o", ms=5, mfc="white",
                         mec=line.get_color(), label=open_label)

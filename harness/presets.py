@@ -50,6 +50,9 @@ EXCITATIONS = ("swept", "stepped")
 #: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
                   55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
+#: peaks of an exact (linear, zero-fill) case are located to this [Hz] when peaks are refined:
+#: it costs nothing, and the undamped peak is about 0.05 Hz wide at half power
+EXACT_RESOLUTION_HZ = 1e-3
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 
@@ -95,6 +98,12 @@ class SweepSettings:
     max_dwell_s : float
         Longest dwell of a step, settle included [s] (stepped); a step that reaches it is
         reported as not settled (results variable ``step_settled``).
+    peak_resolution_hz : float
+        Stepped: steps are added around each peak of the input's own output (its direct
+        transmissibility) until the peak's step has measured neighbours within this [Hz]
+        (:class:`harness.stepped.PeakRefinement`; the added steps settle and measure as
+        the given ones); 0 = only `frequencies_hz`. The frequency axis then differs from
+        case to case (the results hold the union, nan where a case has no step).
     transition_s : float
         Duration of the smooth frequency change between steps [s] (stepped).
     ramp_s : float
@@ -135,6 +144,7 @@ class SweepSettings:
     measure_s: float = 0.1
     settle_tolerance: float = 0.02
     max_dwell_s: float = 8.0
+    peak_resolution_hz: float = 0.0
     transition_s: float = 0.05
     output_interval_s: float = 2e-5
     amplitude_m: float = 1e-5
@@ -213,10 +223,10 @@ class SweepSettings:
 
     def step_cycles(self) -> tuple:
         """Settle and measure cycles of each step (``settle_s``, ``measure_s`` rounded up)."""
-        f = np.asarray(self.frequencies_hz, dtype=float)
-        settle = np.maximum(np.ceil(self.settle_s * f).astype(int), STEP_MIN_CYCLES)
-        measure = np.maximum(np.ceil(self.measure_s * f).astype(int), STEP_MIN_CYCLES)
-        return settle, measure
+        from harness.stepped import cycles
+
+        return (cycles(self.settle_s, self.frequencies_hz, STEP_MIN_CYCLES),
+                cycles(self.measure_s, self.frequencies_hz, STEP_MIN_CYCLES))
 
     def dwell_rule(self):
         """The stepped sine's :class:`harness.stepped.DwellRule` of these settings."""
@@ -225,6 +235,17 @@ class SweepSettings:
         settle, measure = self.step_cycles()
         return DwellRule(settle, measure, float(self.transition_s), STEP_RAMP_CYCLES,
                          tolerance=float(self.settle_tolerance), max_dwell_s=float(self.max_dwell_s))
+
+    def refinement(self, output: int, resolution_hz: float | None = None):
+        """The :class:`harness.stepped.PeakRefinement` of these settings for output row `output`
+        (None without one), at `peak_resolution_hz` unless `resolution_hz` [Hz] is given."""
+        from harness.stepped import PeakRefinement
+
+        if self.excitation != "stepped" or self.peak_resolution_hz == 0:
+            return None
+        return PeakRefinement(output=output, resolution_hz=float(resolution_hz or self.peak_resolution_hz),
+                              settle_s=float(self.settle_s), measure_s=float(self.measure_s),
+                              least_cycles=STEP_MIN_CYCLES)
 
     def excitation_label(self) -> str:
         """One line describing the excitation."""
@@ -236,7 +257,10 @@ class SweepSettings:
         dwell = (f"measured in {self.measure_s:g} s windows until the estimate's standard error and "
                  f"drift are within {100 * self.settle_tolerance:g} % or {self.max_dwell_s:g} s have passed"
                  if self.settle_tolerance > 0 else f"measured {self.measure_s:g} s")
-        return (f"stepped sine, {len(self.frequencies_hz)} steps {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
+        steps = f"{len(self.frequencies_hz)} steps" + (
+            f" and more around each peak until it is located within {self.peak_resolution_hz:g} Hz"
+            if self.peak_resolution_hz else "")
+        return (f"stepped sine, {steps} {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
                 f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
                 f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step "
                 f"{self.output_interval_s:g} s")
@@ -268,6 +292,8 @@ class SweepSettings:
         d = dataclasses.asdict(self)
         for k in ("preset", "fills", "inputs", "grid", "jobs"):
             d.pop(k)
+        if not d["peak_resolution_hz"]:  # off: the key of the settings before the field existed
+            d.pop("peak_resolution_hz")
         return d
 
     def digest(self) -> str:
@@ -289,7 +315,7 @@ _FIELD_CHECKS = {
     **dict.fromkeys(("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
                      "amplitude_rad", "settle_s", "measure_s", "max_dwell_s", "transition_s"),
                     check_positive),
-    **dict.fromkeys(("tail_s", "ramp_s"), check_non_negative),
+    **dict.fromkeys(("tail_s", "ramp_s", "peak_resolution_hz"), check_non_negative),
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
     "n_segments": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import SweepSettings
+from harness.presets import EXACT_RESOLUTION_HZ, SweepSettings
 from mgsp_core.interface import AXES
 
 __all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "peak_amplification",
@@ -60,27 +60,36 @@ def assemble(results: dict, settings: SweepSettings):
 
     grid_names = list(settings.grid)
     first = next(iter(results.values()))
+    stepped = "step_settled" in first
+    case_freq = {case: np.asarray(r["frequency"]) for case, r in results.items()}
     freq = np.asarray(first["frequency"])
+    if not all(np.array_equal(f, freq) for f in case_freq.values()):
+        if not stepped:
+            raise ValueError("swept-sine cases with different frequency bins cannot be assembled")
+        freq = np.unique(np.concatenate(list(case_freq.values())))
     shape_case = [len(settings.grid[g]) for g in grid_names] + [len(settings.fills), len(settings.inputs)]
     H = np.full(shape_case + [len(AXES), freq.size], np.nan + 0j)
     coh = np.full(H.shape, np.nan)
     per_case = {k: np.full(shape_case, np.nan) for k in
                 ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s")}
-    stepped = "step_settled" in first
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
-                (("step_uncertainty", "step_drift", "step_settled", "step_dwell_s") if stepped else ())}
+                (("step_uncertainty", "step_drift", "step_dwell_s") if stepped else ())}
+    settled = np.zeros(shape_case + [freq.size], dtype=bool)
+    measured = np.zeros(shape_case + [freq.size], dtype=bool)
     exact = np.zeros(shape_case, dtype=bool)
     for case, r in results.items():
-        if not np.array_equal(np.asarray(r["frequency"]), freq):
-            raise ValueError(f"case {case.name()} has another frequency grid")
         idx = tuple(settings.grid[g].index(v) for g, v in case.grid) + (
             settings.fills.index(case.fill), settings.inputs.index(case.input))
-        H[idx] = r["H"]
-        coh[idx] = r["coherence"]
+        at = np.searchsorted(freq, case_freq[case])
+        H[idx][:, at] = r["H"]  # H[idx] is a view
+        coh[idx][:, at] = r["coherence"]
         for k in per_case:
             per_case[k][idx] = r[k]
         for k in per_step:
-            per_step[k][idx] = r[k]
+            per_step[k][idx + (at,)] = r[k]
+        if stepped:
+            settled[idx + (at,)] = r["step_settled"]
+        measured[idx + (at,)] = True
         exact[idx] = r.get("exact", False)
     dims_case = grid_names + ["fill", "input"]
     dims = dims_case + ["output", "frequency"]
@@ -102,8 +111,12 @@ def assemble(results: dict, settings: SweepSettings):
                          "payload axes)", "units": "1"})
         ds["step_drift"] = (dims_step, per_step["step_drift"], {
             "long_name": "relative difference of the means of the estimate's two halves", "units": "1"})
-        ds["step_settled"] = (dims_step, per_step["step_settled"].astype(bool), {
-            "long_name": "step settled within the settle tolerance before the longest dwell"})
+        ds["step_settled"] = (dims_step, settled, {
+            "long_name": "step settled within the settle tolerance before the longest dwell (False "
+                         "where the case has no step, see step_measured)"})
+        ds["step_measured"] = (dims_step, measured, {
+            "long_name": "the case has a step at this frequency (the axis is the union of the "
+                         "cases' steps when peaks are refined; H is nan elsewhere)"})
         ds["step_dwell_s"] = (dims_step, per_step["step_dwell_s"], {
             "long_name": "time spent at the step frequency", "units": "s"})
     ds["frequency"].attrs["units"] = "Hz"
@@ -144,6 +157,13 @@ def peak_settled(ds):
     if "step_settled" not in ds:
         return xr.full_like(f_peak, True, dtype=bool)
     return ds["step_settled"].sel(frequency=f_peak).astype(bool).drop_vars("frequency")
+
+
+def _measured(ds):
+    """Where each case has a step (stored since refined steps; before, every frequency)."""
+    import xarray as xr
+
+    return ds["step_measured"] if "step_measured" in ds else xr.full_like(ds["step_settled"], True)
 
 
 def _fmt(v):
@@ -196,17 +216,21 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
         rows.append("‡ the step of this peak did not settle within the longest dwell: the value is "
                     "the last estimate, not a steady state (`step_drift` says how far it still moved).")
     if "step_settled" in ds:
-        steps = ds["step_settled"].sel(sel)
+        steps, has = ds["step_settled"].sel(sel), _measured(ds).sel(sel)
         for f in fills:
-            s = steps.sel(fill=f)
-            if not bool(s.all()):
-                rows.append(f"At {100 * f:g} % fill {int((~s).sum())} of {s.size} steps (inputs x steps) did "
+            s, m = steps.sel(fill=f), has.sel(fill=f)
+            if not bool((s | ~m).all()):
+                rows.append(f"At {100 * f:g} % fill {int((m & ~s).sum())} of {int(m.sum())} steps "
+                            f"(inputs x steps) did "
                             f"not settle within the longest dwell; `step_settled`, `step_uncertainty` and "
                             f"`step_drift` in transmissibility.nc say which and by how much.")
     if 0.0 in fills and "exact" in ds and bool(ds["exact"].sel(sel).sel(fill=0.0).all()):
+        refined = json.loads(ds.attrs.get("settings", "{}")).get("peak_resolution_hz", 0)
+        where = (f"; its peaks are located to {EXACT_RESOLUTION_HZ:g} Hz by added steps." if refined
+                 else "; between them its peak reaches about 1/(2 zeta) = 300.")
         rows.append("The 0 % column is exact, not simulated: without particles the steady state is "
                     "the linear model's (python-control, as `mgsp linear-frf`), here at the step "
-                    "frequencies; between them its peak reaches about 1/(2 zeta) = 300.")
+                    "frequencies" + where)
     return "\n".join(rows)
 
 
@@ -252,7 +276,7 @@ def write_csv(ds, path) -> Path:
             labels = [H[d].values[k] for d, k in zip(H.dims[:-1], idx)]
             h = H.values[idx]
             c = coh.values[idx]
-            for k in range(f.size):
+            for k in np.flatnonzero(np.isfinite(h)):  # nan: the case has no step there
                 w.writerow([str(x) for x in labels] + [f"{f[k]:.6g}", f"{abs(h[k]):.8g}",
                                                        f"{np.degrees(np.angle(h[k])):.5f}", f"{c[k]:.6f}"])
     return path
@@ -280,7 +304,8 @@ def write_uff58(ds, out_dir) -> list[Path]:
     +X, +Y, +Z, +RX, +RY, +RZ; function type 4 (FRF; pyuff does not write type 5,
     transmissibility, so ID line 1 says what it is), complex double. An evenly spaced
     frequency axis (a swept sine's bins) is written as start and increment, an uneven one (a
-    stepped sine's steps) point by point (6 significant digits). pyuff cannot write a
+    stepped sine's steps) point by point (6 significant digits); each function holds its
+    case's own steps. pyuff cannot write a
     one-point abscissa (it takes the increment from the first two points): with one
     frequency no file is written (:data:`UFF58_ONE_POINT_NOTE`).
 
@@ -296,7 +321,6 @@ def write_uff58(ds, out_dir) -> list[Path]:
         return []
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    even = bool(np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0))
     grid = [d for d in ds["H"].dims if d not in ("fill", "input", "output", "frequency")]
     paths = []
     points = [dict(zip(grid, combo)) for combo in np.ndindex(*[ds.sizes[g] for g in grid])] or [{}]
@@ -311,15 +335,18 @@ def write_uff58(ds, out_dir) -> list[Path]:
             for i in sub["input"].values:
                 for o in sub["output"].values:
                     h = sub["H"].sel(fill=fill, input=i, output=o).values
+                    has = np.isfinite(h)  # the case's own steps (refined peaks: a union axis)
+                    h, x = h[has], f[has]
+                    even = bool(np.allclose(np.diff(x), x[1] - x[0], rtol=1e-9, atol=0.0))
                     sets.append(pyuff.prepare_58(
                         binary=0, func_type=4, rsp_node=2, rsp_dir=AXES.index(o) + 1, ref_node=1,
-                        ref_dir=AXES.index(i) + 1, data=h.astype(complex), x=f,
+                        ref_dir=AXES.index(i) + 1, data=h.astype(complex), x=x,
                         id1=f"MGSP transmissibility {o}/{i}", id2=f"fill fraction {float(fill):g}",
                         id3=ds.attrs.get("estimator", "")[:80], id4=ds.attrs.get("excitation", "")[:80],
                         id5="payload CM / base centre", abscissa_spacing=int(even), abscissa_spec_data_type=18,
                         ordinate_spec_data_type=8, orddenom_spec_data_type=8, ord_data_type=6,
-                        num_pts=f.size, abscissa_min=float(f[0]),
-                        abscissa_inc=float(f[1] - f[0]),
+                        num_pts=x.size, abscissa_min=float(x[0]),
+                        abscissa_inc=float(x[1] - x[0]),
                         abscissa_axis_units_lab="Hz", ordinate_axis_units_lab="-"))
             uff = pyuff.UFF(str(path))
             uff.write_sets(sets, mode="overwrite")

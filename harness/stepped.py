@@ -28,6 +28,20 @@ A :class:`DwellRule` says how many windows a step measures:
 Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
 of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
 
+With a :class:`PeakRefinement`, :func:`measure_stepped` adds steps where the response
+peaks: after each step, every interior local maximum of one output's ``|H|`` (among the
+steps so far, at least `peak_fraction` of the largest) whose neighbouring steps lie more
+than `resolution_hz` away gets a step on its wider side: at `resolution_hz` from the
+maximum where the vertex of the parabola through ``1 / |H|^2`` of the maximum and its two
+neighbours (exact for a lightly damped mode near its resonance) lies that close to it, else
+at the vertex where it lies on the wider side, else halfway; until each such peak's step
+has measured neighbours within `resolution_hz` on both sides, so that the peak lies within
+`resolution_hz` of it (for a peak with one maximum between its neighbours), or the
+refinement budget is spent. The
+refinement steps are run as soon as a peak is bracketed, so the frequency glides back only
+across the peak. :func:`refined_frequencies` applies the same rule to a response known at
+any frequency (the linear model). Steps are returned in ascending frequency.
+
 The system is any callable ``advance(u) -> y``: `u` (3, m) are the base displacement,
 velocity and acceleration at the next m samples ``t_k`` and `y` (n_out, m) the outputs
 at ``t_{k+1}``, as a co-simulation master steps an FMU
@@ -45,8 +59,8 @@ from harness.excitation import ContinuousSine, Excitation, check_below_nyquist, 
 from harness.frf import fundamental
 from mgsp_core.validation import check_integer, check_positive, check_range, fail
 
-__all__ = ["DwellRule", "SteppedRecord", "SteppedSine", "measure_stepped", "stepped_sine",
-           "window_statistics"]
+__all__ = ["DwellRule", "PeakRefinement", "SteppedRecord", "SteppedSine", "cycles", "measure_stepped",
+           "refined_frequencies", "stepped_sine", "window_statistics"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +92,36 @@ class DwellRule:
     ramp_cycles: int
     tolerance: float = 0.0
     max_dwell_s: float = np.inf
+
+
+@dataclass(frozen=True)
+class PeakRefinement:
+    """Where a stepped sine adds steps: around the peaks of one output's ``|H|`` (module text).
+
+    Attributes
+    ----------
+    output : int
+        Output row whose peaks are located; one of the judged rows.
+    resolution_hz : float
+        A peak's step is done when its measured neighbours lie within this [Hz], > 0.
+    settle_s, measure_s : float
+        Settle dwell and measure window of an added step [s] (:func:`cycles`), > 0.
+    least_cycles : int
+        Fewest settle and measure cycles of an added step, >= 1.
+    peak_fraction : float
+        Local maxima below this fraction of the largest ``|H|`` so far are not refined
+        [-], in [0, 1].
+    max_steps : int
+        Most steps added in one run, >= 0.
+    """
+
+    output: int
+    resolution_hz: float = 0.1
+    settle_s: float = 0.2
+    measure_s: float = 0.1
+    least_cycles: int = 3
+    peak_fraction: float = 0.1
+    max_steps: int = 16
 
 
 @dataclass(frozen=True)
@@ -141,6 +185,11 @@ class SteppedRecord:
 
 #: fewest windows of a step with a tolerance > 0
 MIN_WINDOWS = 4
+
+
+def cycles(seconds, frequency, least):
+    """Whole cycles covering `seconds` [s] at `frequency` [Hz] (array_like), at least `least`."""
+    return np.maximum(np.ceil(seconds * np.asarray(frequency, dtype=float)).astype(int), least)
 
 
 def window_statistics(h):
@@ -211,7 +260,8 @@ def stepped_sine(frequencies, dt, amplitude, rule: DwellRule, amplitude_kind="di
 
 
 def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: DwellRule, judged,
-                    amplitude_kind="displacement", progress=None) -> SteppedRecord:
+                    amplitude_kind="displacement", progress=None, refine: PeakRefinement | None = None
+                    ) -> SteppedRecord:
     """Run a stepped sine on `advance`, each step dwelling as `rule` says.
 
     Parameters
@@ -223,7 +273,7 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     initial_output : array_like, shape (n_out,)
         Outputs at t = 0.
     frequencies : array_like, shape (n_steps,)
-        Step frequencies [Hz], each > 0 and below ``1 / (2 dt)``.
+        Step frequencies [Hz], each > 0 and below ``1 / (2 dt)``, run in this order.
     dt : float
         Sample interval = communication step [s].
     amplitude : float
@@ -233,16 +283,21 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         Output rows whose transmissibility decides when a step is settled.
     amplitude_kind : {'displacement', 'acceleration'}
     progress : callable(int, int, float), optional
-        Called before the first step and after each step with the steps done, their number
-        and the time simulated [s].
+        Called before the first step and after each step with the steps done, the steps
+        known so far (given plus added) and the time simulated [s].
+    refine : PeakRefinement, optional
+        Add steps that locate the peaks of ``refine.output`` (module text).
 
     Returns
     -------
     SteppedRecord
+        Its steps in ascending frequency.
     """
     judged = list(judged)
     if not judged:
         fail("judged", judged, "give at least one output row")
+    if refine is not None:
+        _check_refinement(refine, judged)
     outputs = [np.asarray(initial_output, dtype=float)[:, None]]
 
     def run(block):
@@ -256,18 +311,102 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         py, _ = fundamental(window.time, y, f)
         return py / px
 
+    row = None if refine is None else judged.index(refine.output)
     frequencies, blocks, steps = _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule,
-                                               run, window_h, progress)
+                                               run, window_h, progress, refine, row)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
-    return SteppedRecord(excitation, y, frequencies, **steps)
+    order = np.argsort(frequencies, kind="stable")
+    return SteppedRecord(excitation, y, frequencies[order], **{k: v[order] for k, v in steps.items()})
+
+
+def refined_frequencies(frequencies, magnitude, refine: PeakRefinement) -> np.ndarray:
+    """The steps a stepped sine with `refine` runs on a response known at any frequency.
+
+    Parameters
+    ----------
+    frequencies : array_like, shape (n,)
+        Given step frequencies [Hz], > 0.
+    magnitude : callable(float) -> float
+        ``|H|`` of the refined output at a frequency [Hz].
+    refine : PeakRefinement
+
+    Returns
+    -------
+    ndarray, shape (n + added,)
+        Step frequencies in ascending order [Hz].
+    """
+    _check_refinement(refine, [refine.output])
+    measured = []
+    for f in _step_frequencies(np.atleast_1d(np.asarray(frequencies, dtype=float)), refine, measured):
+        check_positive("frequency", f)
+        measured.append((f, float(magnitude(f))))
+    return np.sort(np.array([f for f, _ in measured]))
 
 
 # ------------------------------------------------------------------------ internals
 
 
+def _step_frequencies(frequencies, refine, measured):
+    """The step frequencies in run order: each given one, then the refinement steps it calls
+    for; `measured` is the list of (frequency [Hz], ``|H|``) of the steps run so far, which
+    the caller appends to after each step."""
+    added = 0
+    for f in frequencies:
+        yield float(f)
+        while refine is not None and added < refine.max_steps:
+            g = _refinement(measured, refine)
+            if g is None:
+                break
+            added += 1
+            yield g
+
+
+def _refinement(measured, refine: PeakRefinement):
+    """The next frequency [Hz] that locates a peak of the measured (frequency [Hz], ``|H|``)
+    pairs, or None when every peak is located (module text)."""
+    if len(measured) < 3:
+        return None
+    f, m = np.array(sorted(measured)).T
+    res = refine.resolution_hz
+    peaks = [i for i in range(1, f.size - 1)
+             if m[i] >= m[i - 1] and m[i] >= m[i + 1] and m[i] >= refine.peak_fraction * m.max()]
+    for i in sorted(peaks, key=lambda i: -m[i]):
+        left, right = f[i] - f[i - 1], f[i + 1] - f[i]
+        if max(left, right) <= res * (1 + 1e-9):
+            continue
+        side, gap = (1.0, right) if right >= left else (-1.0, left)
+        v = _vertex(f[i - 1:i + 2], m[i - 1:i + 2])
+        if v is not None and abs(v - f[i]) <= res:  # the peak is at this step: close its bracket
+            return f[i] + side * res
+        if v is not None and 0.5 * res < side * (v - f[i]) < gap - 0.5 * res:
+            return v
+        return f[i] + side * 0.5 * gap
+    return None
+
+
+def _vertex(f, m):
+    """Abscissa [Hz] of the extremum of the parabola through (f, 1 / m^2), three points; None
+    where it is not a minimum (or m has a zero)."""
+    if np.any(m <= 0):
+        return None
+    a, b, _ = np.polyfit(f - f[1], 1.0 / m ** 2, 2)
+    return None if a <= 0 else float(f[1] - b / (2 * a))
+
+
+def _check_refinement(refine: PeakRefinement, judged):
+    """Raise :class:`~mgsp_core.validation.InputError` naming a bad field of `refine`."""
+    if refine.output not in judged:
+        fail("PeakRefinement.output", refine.output, f"must be one of the judged output rows {judged}")
+    for name in ("resolution_hz", "settle_s", "measure_s"):
+        check_positive(f"PeakRefinement.{name}", getattr(refine, name))
+    check_integer("PeakRefinement.least_cycles", refine.least_cycles, 1)
+    check_range("PeakRefinement.peak_fraction", refine.peak_fraction, 0.0, 1.0)
+    check_integer("PeakRefinement.max_steps", refine.max_steps, 0)
+
+
 def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, run=None, window_h=None,
-                  progress=None):
+                  progress=None, refine=None, row=None):
     """The one sequencing of a stepped sine's blocks: per step the glide to it (after the
     first), the settle dwell and the measure windows (:func:`_measure_windows`).
 
@@ -279,27 +418,29 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         Called with every block in order: the system moves through it.
     window_h : callable(Excitation, float) -> ndarray, optional
         The judged transmissibilities of the measure window just run at a frequency [Hz];
-        needed with a tolerance > 0.
+        needed with a tolerance > 0 or a refinement.
     progress : callable(int, int, float), optional
         As in :func:`measure_stepped`.
+    refine : PeakRefinement, optional
+        Steps added after the given ones (:func:`_step_frequencies`).
+    row : int, optional
+        Index of ``refine.output`` among the judged rows.
 
     Returns
     -------
     frequencies : ndarray, shape (n_steps,)
-        The step frequencies [Hz] as floats.
+        The step frequencies [Hz] as floats, in run order.
     blocks : list of Excitation
         The record's blocks in order.
     steps : dict
         ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``
-        as in :class:`SteppedRecord`.
+        as in :class:`SteppedRecord`, in run order.
     """
-    frequencies = _checked(frequencies, dt, rule)
-    n_steps = frequencies.size
-    sine = ContinuousSine(frequencies[0], dt, amplitude, amplitude_kind, rule.ramp_cycles / frequencies[0])
-    blocks = []
-    steps = {"measure_slices": np.empty((n_steps, 2), dtype=int), "windows": np.zeros(n_steps, dtype=int),
-             "uncertainty": np.full(n_steps, np.nan), "drift": np.full(n_steps, np.nan),
-             "settled": np.zeros(n_steps, dtype=bool), "dwell_s": np.zeros(n_steps)}
+    given = _checked(frequencies, dt, rule)
+    settle_given, measure_given = list(rule.settle_cycles), list(rule.measure_cycles)
+    sine = ContinuousSine(given[0], dt, amplitude, amplitude_kind, rule.ramp_cycles / given[0])
+    blocks, run_f, measured = [], [], []
+    steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s")}
 
     def play(block):
         blocks.append(block)
@@ -308,28 +449,44 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         return block
 
     if progress is not None:
-        progress(0, n_steps, 0.0)
-    for k, f in enumerate(frequencies):
+        progress(0, given.size, 0.0)
+    for k, f in enumerate(_step_frequencies(given, refine, measured)):
+        if k < given.size:
+            settle, measure = settle_given[k], measure_given[k]
+        else:  # an added step lies between two given ones: below the Nyquist frequency
+            settle, measure = (int(cycles(t, f, refine.least_cycles)) for t in (refine.settle_s,
+                                                                                  refine.measure_s))
         if k:
             play(sine.glide(f, rule.transition_s))
         t_step = sine.time
-        if rule.settle_cycles[k]:
-            play(sine.dwell(rule.settle_cycles[k] / f))
-        starts, first, *statistics = _measure_windows(sine, f, rule.measure_cycles[k] / f, t_step, rule,
-                                                      play, window_h)
-        steps["uncertainty"][k], steps["drift"][k], steps["settled"][k] = statistics
-        steps["windows"][k] = len(starts)
-        steps["measure_slices"][k] = starts[first], sine.n_samples
-        steps["dwell_s"][k] = sine.time - t_step
+        if settle:
+            play(sine.dwell(settle / f))
+        needs_h = refine is not None or rule.tolerance > 0
+        starts, first, estimate, *statistics = _measure_windows(sine, f, measure / f, t_step, rule, play,
+                                                                window_h if needs_h else None)
+        run_f.append(f)
+        if refine is not None:
+            measured.append((f, float(abs(estimate[row]))))
+        for name, value in zip(("uncertainty", "drift", "settled"), statistics):
+            steps[name].append(value)
+        steps["windows"].append(len(starts))
+        steps["measure_slices"].append((starts[first], sine.n_samples))
+        steps["dwell_s"].append(sine.time - t_step)
         if progress is not None:
-            progress(k + 1, n_steps, sine.time)
-    return frequencies, blocks, steps
+            progress(k + 1, max(given.size, k + 1), sine.time)
+    return np.array(run_f), blocks, {
+        "measure_slices": np.array(steps["measure_slices"], dtype=int).reshape(-1, 2),
+        "windows": np.array(steps["windows"], dtype=int), "uncertainty": np.array(steps["uncertainty"]),
+        "drift": np.array(steps["drift"]), "settled": np.array(steps["settled"], dtype=bool),
+        "dwell_s": np.array(steps["dwell_s"])}
 
 
 def _measure_windows(sine, f, window_s, t_step, rule: DwellRule, play, window_h):
     """Measure windows of `window_s` [s] at `f` [Hz] back to back until `rule` ends the step
     that began at `t_step` [s]: after one window with a tolerance of 0, else when the step is
     settled or the next window would pass the longest dwell (at least MIN_WINDOWS windows).
+    `window_h` (see :func:`_run_schedule`) is needed with a tolerance > 0; with a tolerance of 0
+    it gives the one window's estimate if given.
 
     Returns
     -------
@@ -337,6 +494,8 @@ def _measure_windows(sine, f, window_s, t_step, rule: DwellRule, play, window_h)
         First sample of each window.
     first : int
         Index of the first window of the estimate.
+    estimate : ndarray or None
+        Mean judged transmissibilities of the estimate's windows (None without `window_h`).
     uncertainty, drift : float
         Of the estimate (nan with a tolerance of 0), see :func:`window_statistics`.
     settled : bool
@@ -346,13 +505,12 @@ def _measure_windows(sine, f, window_s, t_step, rule: DwellRule, play, window_h)
         starts.append(sine.n_samples)
         window = play(sine.dwell(window_s))
         if rule.tolerance == 0:
-            return starts, 0, np.nan, np.nan, True
+            return starts, 0, None if window_h is None else window_h(window, f), np.nan, np.nan, True
         h.append(window_h(window, f))
         first, uncertainty, drift = window_statistics(np.array(h))
-        if len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance:
-            return starts, first, uncertainty, drift, True
-        if len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12):
-            return starts, first, uncertainty, drift, False
+        done = len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance
+        if done or (len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12)):
+            return starts, first, np.mean(h[first:], axis=0), uncertainty, drift, done
 
 
 def _checked(frequencies, dt, rule: DwellRule) -> np.ndarray:

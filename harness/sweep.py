@@ -235,7 +235,8 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
                                  case.parameters(s))
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     steps = measure_stepped(advance, y0, s.frequencies_hz, s.output_interval_s, s.amplitude(a),
-                            s.dwell_rule(), judged, progress=progress)
+                            s.dwell_rule(), judged, progress=progress,
+                            refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation
     outputs = dict(zip(RECORDED, steps.outputs))
     y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
@@ -248,14 +249,19 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
 
 def _run_linear(case: Case, s: SweepSettings) -> _Measured:
     """The exact steady-state transmissibility at the step frequencies, from python-control's
-    model of the case's design (its parameters and design file applied): no FMU, no particles."""
-    from harness.presets import fmu_design
+    model of the case's design (its parameters and design file applied): no FMU, no particles.
+    With a peak refinement, the steps it adds on the exact response at EXACT_RESOLUTION_HZ."""
+    from harness.presets import EXACT_RESOLUTION_HZ, fmu_design
+    from harness.stepped import refined_frequencies
     from mgsp_core.structure.linear import transmissibility
     from mgsp_core.structure.modal import reduced_model
 
-    f = np.asarray(s.frequencies_hz, dtype=float)
-    design = fmu_design(case.parameters(s))
-    H = transmissibility(reduced_model(design), f)[:, AXES.index(case.input), :]
+    rm = reduced_model(fmu_design(case.parameters(s)))
+    axis = AXES.index(case.input)
+    refine = s.refinement(0, EXACT_RESOLUTION_HZ)
+    f = np.asarray(s.frequencies_hz, dtype=float) if refine is None else refined_frequencies(
+        s.frequencies_hz, lambda x: abs(transmissibility(rm, [x])[axis, axis, 0]), refine)
+    H = transmissibility(rm, f)[:, axis, :]
     zero = np.zeros(1)
     n = f.size
     return _Measured(f, H, np.full(H.shape, np.nan),

@@ -216,3 +216,45 @@ def test_figures_compute_then_plot(ds, tmp_path):
     d = figure_data(stepped, "z", "z")
     assert np.flatnonzero(~d.settled[0.25]).tolist() == [7] and d.settled[0.93].all()
     assert plot_pair(d, tmp_path / "stepped.png").stat().st_size > 10_000
+
+
+def test_cases_with_their_own_steps(tmp_path):
+    """Refined peaks give each case its own steps: the frequency axis is their union, H is nan
+    where a case has no step, step_measured says where it has; the CSV and UFF58 hold each
+    case's own steps only, the peak and the unsettled count read only measured steps."""
+    import pyuff
+
+    s = SweepSettings(preset="own", fills=(0.25, 0.5), inputs=("z",), excitation="stepped",
+                      frequencies_hz=(5.0, 30.0, 300.0), peak_resolution_hz=0.1).validated()
+    steps = {0.25: np.array([5.0, 29.9, 30.0, 30.1, 300.0]), 0.5: np.array([5.0, 28.0, 30.0, 300.0])}
+    results = {}
+    for c in cases(s):
+        f = steps[c.fill]
+        n = f.size
+        h = np.abs(sdof(0.05 * c.fill, 29.95)[np.searchsorted(F, f)]) + 0j
+        results[c] = {"frequency": f, "H": np.broadcast_to(h, (6, n)).copy(),
+                      "coherence": np.full((6, n), np.nan), "dissipated_energy_j": 0.0,
+                      "max_kinetic_energy_j": 0.0, "wall_time_s": 1.0, "simulated_s": 5.0, "nperseg": 0,
+                      "nfft": 0, "host": 1, "step_uncertainty": np.full(n, 0.01),
+                      "step_drift": np.full(n, 0.01),
+                      "step_settled": f != 28.0, "step_dwell_s": np.ones(n)}
+    ds = assemble(results, s)
+    np.testing.assert_array_equal(ds["frequency"].values, [5.0, 28.0, 29.9, 30.0, 30.1, 300.0])
+    z = ds["H"].sel(input="z", output="z")
+    assert np.isnan(z.sel(fill=0.25, frequency=28.0)) and np.isnan(z.sel(fill=0.5, frequency=29.9))
+    assert ds["step_measured"].sel(input="z").sum("frequency").values.tolist() == [5, 4]
+    _, f_peak = peak_amplification(ds)
+    assert float(f_peak.sel(fill=0.5, input="z", output="z")) == 30.0
+    assert "At 50 % fill 1 of 4 steps" in summary_table(ds)
+    assert "At 25 % fill" not in summary_table(ds)
+    paths = write_all(ds, tmp_path)
+    with open(paths["csv"]) as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 6 * (5 + 4)
+    for fill, path in zip((0.25, 0.5), sorted(paths["uff58"])):
+        sets = pyuff.UFF(str(path)).read_sets()
+        np.testing.assert_allclose(sets[2]["x"], steps[fill], rtol=1e-6)
+    np.testing.assert_array_equal(read_netcdf(paths["netcdf"])["step_measured"].values,
+                                  ds["step_measured"].values)
+    for p in paper_figures(ds, tmp_path / "figures"):
+        assert p.stat().st_size > 0

@@ -10,7 +10,14 @@ from conftest import assert_close, central_difference, second_difference
 from scipy import signal
 
 from harness.frf import stepped_sine_frf
-from harness.stepped import DwellRule, measure_stepped, stepped_sine, window_statistics
+from harness.stepped import (
+    DwellRule,
+    PeakRefinement,
+    measure_stepped,
+    refined_frequencies,
+    stepped_sine,
+    window_statistics,
+)
 from mgsp_core.validation import InputError
 
 DT = 1e-4
@@ -270,3 +277,75 @@ def test_progress_reports_every_step_and_leaves_the_record_unchanged():
     assert times[-1] == pytest.approx(rec.excitation.time[-1] + DT, abs=DT)
     again = measure_stepped(advancer(system), [0.0], STEPS, DT, 1e-4, rule(0.01), [0])
     assert np.array_equal(rec.outputs, again.outputs)
+
+
+# ---------------------------------------------------------------- peak refinement
+
+def sdof_h(f, f_n, zeta):
+    """Base-excitation transmissibility of an SDOF at f [Hz]."""
+    r = np.asarray(f) / f_n
+    return (1 + 2j * zeta * r) / (1 - r**2 + 2j * zeta * r)
+
+
+def dense_peak(magnitude, lo, hi):
+    """Frequency [Hz] of the largest magnitude in [lo, hi], on a 1e-4 Hz grid."""
+    f = np.arange(lo, hi, 1e-4)
+    return f[np.argmax(magnitude(f))]
+
+
+def test_refinement_locates_both_peaks_within_resolution():
+    """A response with two peaks (25 Hz, zeta 0.02; 33 Hz, zeta 0.005) on a coarse grid: each
+    peak's largest step lies within the resolution of the analytic peak, with measured
+    neighbours within it on both sides; a small local maximum is left alone."""
+    def magnitude(f):
+        return np.abs(sdof_h(f, 25.0, 0.02) + sdof_h(f, 33.0, 0.005) + 0.01 * np.sin(f))
+
+    coarse = [5.0, 10.0, 15.0, 20.0, 24.0, 28.0, 32.0, 36.0, 42.0, 55.0, 75.0, 100.0]
+    refine = PeakRefinement(output=0, resolution_hz=0.1)
+    f = refined_frequencies(coarse, magnitude, refine)
+    assert np.all(np.diff(f) > 0) and set(coarse) <= set(f.tolist())
+    m = magnitude(f)
+    for lo, hi in ((22.0, 27.0), (31.0, 35.0)):
+        peak = dense_peak(magnitude, lo, hi)
+        inside = np.flatnonzero((f > lo) & (f < hi))
+        i = inside[np.argmax(m[inside])]
+        assert abs(f[i] - peak) <= 0.1
+        assert f[i] - f[i - 1] <= 0.1 + 1e-9 and f[i + 1] - f[i] <= 0.1 + 1e-9
+    assert len(f) - len(coarse) <= refine.max_steps
+    assert np.all(np.isin(f[f > 40.0], coarse))  # no step added where |H| is below a tenth of the peak
+
+
+def test_refinement_budget_and_errors():
+    """The budget bounds the added steps; a bad refinement is refused naming the field."""
+    def magnitude(f):
+        return np.abs(sdof_h(f, 30.0, 1e-4))
+
+    f = refined_frequencies([10.0, 29.0, 31.5, 60.0], magnitude, PeakRefinement(output=0, max_steps=2))
+    assert f.size == 6
+    for field, value in (("resolution_hz", 0.0), ("peak_fraction", 1.5), ("max_steps", -1)):
+        with pytest.raises(InputError, match=field):
+            refined_frequencies([10.0, 30.0], magnitude, PeakRefinement(output=0, **{field: value}))
+    with pytest.raises(InputError, match="PeakRefinement.output"):
+        measure_stepped(advancer(sdof_system()), [0.0], [10.0], DT, 1e-4, fixed(3, 3, 2, 2), [0],
+                        refine=PeakRefinement(output=1))
+
+
+def test_measure_stepped_refines_the_peak_of_a_linear_system():
+    """Dwell until steady with a refinement on the discrete SDOF: the largest step lies within
+    0.1 Hz of the exact response's peak, its estimate within the tolerance of the exact value
+    there, and the steps come back in ascending frequency with their own settle records."""
+    system = sdof_system()
+    coarse = np.array([10.0, 20.0, 26.0, 29.0, 33.0, 40.0, 60.0])
+    rule = DwellRule(np.full(coarse.size, 6), np.full(coarse.size, 3), 0.05, 2, tolerance=2e-3,
+                     max_dwell_s=4.0)
+    refine = PeakRefinement(output=0, resolution_hz=0.1, settle_s=0.2, measure_s=0.1)
+    rec = measure_stepped(advancer(system), [0.0], coarse, DT, 1e-4, rule, [0], refine=refine)
+    f = rec.step_frequency
+    assert np.all(np.diff(f) > 0) and f.size > coarse.size and rec.settled.all()
+    est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs[0], f,
+                           rec.measure_slices)
+    h = np.abs(est.H)
+    i = int(np.argmax(h))
+    peak = dense_peak(lambda x: np.abs(exact_response(system, x)), 28.0, 32.0)
+    assert abs(f[i] - peak) <= 0.1
+    assert_close(h[i], abs(exact_response(system, [f[i]])[0]), rtol=5e-3, quantity="peak step |H|")

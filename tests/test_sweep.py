@@ -313,3 +313,27 @@ def test_cli_stepped_sweep_of_one_frequency_ends_with_summary_and_figures(tmp_pa
     assert not (tmp_path / "uff58").exists()
     assert sorted(p.name for p in (tmp_path / "figures").glob("*.png")) == [
         "fig12_rx_over_rz.png", "fig13_ry_over_rz.png", "fig14_rz_over_rz.png"]
+
+
+def test_exact_column_locates_the_linear_peak(tmp_path):
+    """With refined peaks the exact zero-fill column adds steps on the linear model until its
+    peak (zeta = 1/600, about 0.05 Hz wide at half power) lies within EXACT_RESOLUTION_HZ of a
+    step: the largest step is within it of the linear model's own peak (found on a dense grid)
+    and its |H| within 0.1 % of that peak's."""
+    from harness.presets import EXACT_RESOLUTION_HZ
+    from mgsp_core.config import default_design
+    from mgsp_core.structure.linear import transmissibility
+    from mgsp_core.structure.modal import reduced_model
+
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z",), excitation="stepped",
+                      frequencies_hz=(5.0, 20.0, 26.0, 29.0, 32.0, 36.0, 100.0), peak_resolution_hz=0.1,
+                      jobs=1).validated()
+    ds = assemble(run_sweep(s, tmp_path / "sweep", cache_dir=tmp_path / "no-fmu", progress=False), s)
+    z = np.abs(ds["H"].sel(fill=0.0, input="z", output="z"))
+    f_step = float(z.idxmax("frequency"))
+    rm = reduced_model(default_design())
+    dense = np.arange(f_step - 0.05, f_step + 0.05, 1e-5)
+    h = np.abs(transmissibility(rm, dense)[2, 2])
+    assert abs(f_step - dense[np.argmax(h)]) <= EXACT_RESOLUTION_HZ
+    assert float(z.max()) == pytest.approx(h.max(), rel=1e-3)
+    assert ds.sizes["frequency"] > len(s.frequencies_hz)

@@ -55,6 +55,8 @@ def add_settings_arguments(p) -> None:
                    help="relative standard error and drift at which a step is settled (stepped; "
                         "0 = one window after --settle)")
     p.add_argument("--max-dwell", type=float, dest="max_dwell_s", help="longest dwell of a step [s] (stepped)")
+    p.add_argument("--peak-resolution", type=float, dest="peak_resolution_hz",
+                   help="add steps around each peak until it is located within this [Hz] (stepped; 0 = off)")
     p.add_argument("--f-start", type=float, help="sweep start frequency [Hz]")
     p.add_argument("--f-end", type=float, help="sweep end frequency [Hz] (below Nyquist of --output-interval)")
     p.add_argument("--duration", type=float, dest="sweep_duration_s", help="sweep duration [s]")
@@ -95,7 +97,7 @@ def settings_from_args(args):
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
     for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s",
-                 "settle_tolerance", "max_dwell_s", "f_start",
+                 "settle_tolerance", "max_dwell_s", "peak_resolution_hz", "f_start",
                  "f_end", "sweep_duration_s", "tail_s", "output_interval_s", "estimator", "n_segments",
                  "jobs"):
         v = getattr(args, name, None)
