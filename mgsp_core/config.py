@@ -324,12 +324,15 @@ class Particles:
     #: number of representative cells simulated; 0 simulates every cell
     representative_cells: int = 19
     seed: int = 0
-    #: DEM time step [s]; 0 chooses it from the Hertz and Rayleigh times
+    #: DEM time step [s]; 0 chooses it from the Hertz and Rayleigh times (a tenth of the
+    #: smaller; halving it moved the paper preset's rotation peaks by 4.0 % or less,
+    #: docs/studies/convergence-paper-preset.md, at 6e7 Pa)
     time_step_s: float = 0.0
     #: a quiet cell sleeps (moves as a rigid added mass, no contacts) while its walls
     #: accelerate less than this fraction of g downward and of the sliding or rolling
     #: friction coefficient x g sideways [-] (spheres roll: with no rolling friction only
-    #: vertical motion lets a cell sleep); 0 = never (see docs/particles.md)
+    #: vertical motion lets a cell sleep); 0 = never (see docs/particles.md; at 0.5 the
+    #: response off resonance is within 0.5 % of the full DEM's, tests/test_sleeping.py)
     sleep_fraction: float = 0.5
 
     def __post_init__(self):
