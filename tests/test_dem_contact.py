@@ -284,3 +284,40 @@ def test_bed_records_the_callers_thread_count(design):
         assert prm[dk.P_THREADS] == 1
     finally:
         numba.set_num_threads(before)
+
+
+def test_wall_velocity_is_the_time_derivative_of_the_wall_position():
+    """A cell 0.1 m from the reference point, the platform turning 0.08 rad about x and y and
+    translating: a wall material point p moves as x = p + dc + t x p (the walls' linearised
+    rigid motion, dc = kernels._cell_displacement); its central difference in time equals the
+    walls' velocity the contacts use, vc + o x p(x) with p recovered from x
+    (kernels._material), to the difference's own error; the displaced point as lever arm,
+    vc + o x x, is off by about |o| |dc| (8 % of the wall speed here)."""
+    geom = dk.Geom(cell_pos=np.array([[0.1, 0.03, 0.02]]), wall_n=np.zeros((1, 6, 3)), weights=np.ones(1))
+    p_ref = np.array([0.0, 0.0, -0.05])
+    w = 2 * math.pi * 30.0
+    amp = np.array([1e-3, -2e-3, 5e-4, 0.08, -0.05, 0.02])
+
+    def u(t):
+        return amp * np.sin(w * t + np.arange(6))
+
+    def ud(t):
+        return amp * w * np.cos(w * t + np.arange(6))
+
+    p = np.array([2.0e-3, -1.5e-3, 4.0e-3])  # a wall point in the cell frame [m]
+
+    def position(t):
+        dc = np.array(dk._cell_displacement(0, geom, p_ref, u(t)))
+        return p + dc + np.cross(u(t)[3:], p), dc
+
+    t, h = 0.0123, 1e-7
+    x, dc = position(t)
+    fd = (position(t + h)[0] - position(t - h)[0]) / (2 * h)
+    v = ud(t)
+    o = v[3:]
+    vc = v[:3] + np.cross(o, geom.cell_pos[0] - p_ref)
+    lever = np.array(dk._material(*x, *dc, *u(t)[3:]))
+    np.testing.assert_allclose(lever, p, rtol=0, atol=1e-15)
+    speed = np.linalg.norm(fd)
+    np.testing.assert_allclose(vc + np.cross(o, lever), fd, rtol=0, atol=1e-7 * speed)
+    assert np.linalg.norm(vc + np.cross(o, x) - fd) > 0.02 * speed, "the old lever arm is not consistent"

@@ -146,6 +146,19 @@ def _cell_displacement(c, geom, p_ref, u):
     return u[0] + rx, u[1] + ry, u[2] + rz
 
 
+@njit(cache=True, inline="always")
+def _material(yx, yy, yz, dcx, dcy, dcz, tx, ty, tz):
+    """Reference position p (3) [m, cell frame] of the wall material that the linearised rigid
+    motion ``p -> p + dc + t x p`` (displacement dc [m], rotation t [rad]) has carried to y [m]:
+    ``p = (r - t x r + t (t . r)) / (1 + |t|^2)`` with ``r = y - dc`` (the exact inverse). The
+    walls' velocity there is ``vc + o x p``, the time derivative of their position."""
+    rx, ry, rz = yx - dcx, yy - dcy, yz - dcz
+    ax, ay, az = _cross(tx, ty, tz, rx, ry, rz)
+    tr = tx * rx + ty * ry + tz * rz
+    k = 1.0 / (1.0 + tx * tx + ty * ty + tz * tz)
+    return (rx - ax + tx * tr) * k, (ry - ay + ty * tr) * k, (rz - az + tz * tr) * k
+
+
 @njit(cache=True)
 def _cell_planes(c, geom, prm, p_ref, u, planes):
     """Wall planes of cell c displaced by the rigid motion u into planes[c]; returns the
@@ -428,15 +441,17 @@ def _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, nb, nb_n, xi_p, prm):
 
 @njit(cache=True, inline="always")
 def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm, vcx, vcy, vcz,
-                   ox, oy, oz, un, ut):
+                   ox, oy, oz, dcx, dcy, dcz, tx, ty, tz, un, ut):
     """Contacts of particles s0:s1 with the walls, floor and ceiling of cell c (``planes[c]``),
     as in :func:`_pair_contacts` (the walls of the particle material); the history of a wall
     apart is reset.
 
-    The walls move rigidly: velocity vc [m/s] at the cell-frame origin, angular velocity o
-    [rad/s].  Writes the particles' wrench on the walls into ``cell_wr[c]`` [N, N m] (about
-    the cell-frame origin).  Continues the energies un, ut [J] of :func:`_pair_contacts`;
-    returns (un, ut, power of the walls on the particles [W], wall-side parts of the
+    The walls move rigidly: displaced by dc [m] and turned by t [rad], velocity vc [m/s] of
+    the material at the cell-frame origin, angular velocity o [rad/s] (:func:`_material`).
+    Writes the particles' wrench on the walls into ``cell_wr[c]`` [N, N m]: the force and
+    its moment about the cell-frame origin at the contact points' reference positions (the
+    generalised force of the walls' rigid motion, so that its power is the walls' work).
+    Continues the energies un, ut [J] of :func:`_pair_contacts`; returns (un, ut, power of the walls on the particles [W], wall-side parts of the
     normal, tangential and rolling dissipation powers [W]).
     """
     r = prm[P_R]
@@ -471,7 +486,8 @@ def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm,
             ycx = x[i, 0] - cl * nx
             ycy = x[i, 1] - cl * ny
             ycz = x[i, 2] - cl * nz
-            ax, ay, az = _cross(ox, oy, oz, ycx, ycy, ycz)
+            pcx, pcy, pcz = _material(ycx, ycy, ycz, dcx, dcy, dcz, tx, ty, tz)
+            ax, ay, az = _cross(ox, oy, oz, pcx, pcy, pcz)
             vwx = vcx + ax
             vwy = vcy + ay
             vwz = vcz + az
@@ -495,7 +511,7 @@ def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm,
             fwx -= fx
             fwy -= fy
             fwz -= fz
-            bx, by, bz = _cross(ycx, ycy, ycz, fx, fy, fz)
+            bx, by, bz = _cross(pcx, pcy, pcz, fx, fy, fz)
             mwx -= bx
             mwy -= by
             mwz -= bz
@@ -569,12 +585,13 @@ def _calm(c, geom, prm, p_ref, udd):
 
 
 @njit(cache=True, inline="always")
-def _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
-    """Whether every particle s0:s1 moves with the walls (velocity vc at the cell-frame
-    origin, angular velocity o) to within the sleep speed."""
+def _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz, dcx, dcy, dcz, tx, ty, tz):
+    """Whether every particle s0:s1 moves with the walls (pose dc, t; velocity vc at the
+    cell-frame origin, angular velocity o; :func:`_material`) to within the sleep speed."""
     lim2 = prm[P_SLEEP_V] * prm[P_SLEEP_V]
     for i in range(s0, s1):
-        ax, ay, az = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
+        px, py, pz = _material(x[i, 0], x[i, 1], x[i, 2], dcx, dcy, dcz, tx, ty, tz)
+        ax, ay, az = _cross(ox, oy, oz, px, py, pz)
         rx = v[i, 0] - vcx - ax
         ry = v[i, 1] - vcy - ay
         rz = v[i, 2] - vcz - az
@@ -597,24 +614,36 @@ def _first_moment(c, bed, prm, dcx, dcy, dcz, tx, ty, tz):
 
 
 @njit(cache=True, inline="always")
-def _inertia_times(mom, c, ax, ay, az):
-    """(tr(Q) I - Q) a for the second moments Q of sleeping cell c (sum m (|x|^2 a - x (x.a)))."""
+def _inertia_times(bed, prm, c, ax, ay, az):
+    """J a for sleeping cell c's particles about its centre at the pose cell_u (levers
+    x - dc_u): ``sum m (p x (a x p))``, p = x - dc_u, from the mass moments at that pose."""
+    mom = bed.cell_mom
     qxx, qyy, qzz, qxy, qxz, qyz = mom[c, 3], mom[c, 4], mom[c, 5], mom[c, 6], mom[c, 7], mom[c, 8]
-    return ((qyy + qzz) * ax - qxy * ay - qxz * az, (qxx + qzz) * ay - qxy * ax - qyz * az,
-            (qxx + qyy) * az - qxz * ax - qyz * ay)
+    jx = (qyy + qzz) * ax - qxy * ay - qxz * az
+    jy = (qxx + qzz) * ay - qxy * ax - qyz * az
+    jz = (qxx + qyy) * az - qxz * ax - qyz * ay
+    # shift from the cell-frame origin to dc_u: - d x (a x S) - S x (a x d) + M d x (a x d)
+    mass = prm[P_M] * (bed.cell_start[c + 1] - bed.cell_start[c])
+    dx, dy, dz = bed.cell_u[c, 0], bed.cell_u[c, 1], bed.cell_u[c, 2]
+    sx, sy, sz = mom[c, 0], mom[c, 1], mom[c, 2]
+    bx, by, bz = _cross(ax, ay, az, sx, sy, sz)
+    px, py, pz = _cross(dx, dy, dz, bx, by, bz)
+    bx, by, bz = _cross(ax, ay, az, dx, dy, dz)
+    qx, qy, qz = _cross(sx - mass * dx, sy - mass * dy, sz - mass * dz, bx, by, bz)
+    return jx - px - qx, jy - py - qy, jz - pz - qz
 
 
 @njit(cache=True, inline="always")
 def _rigid_energy(c, bed, geom, prm):
     """Kinetic (translation, rotation) and gravitational energy [J] of sleeping cell c's
-    particles moving rigidly with its walls at ``cell_wall[c]``."""
+    particles moving rigidly with its walls at ``cell_wall[c]`` (velocity vc + o x (x - dc))."""
     cw = bed.cell_wall
     n = bed.cell_start[c + 1] - bed.cell_start[c]
     mass = prm[P_M] * n
     sx, sy, sz = _first_moment(c, bed, prm, cw[c, 0], cw[c, 1], cw[c, 2], cw[c, 3], cw[c, 4], cw[c, 5])
     vx, vy, vz, ox, oy, oz = cw[c, 6], cw[c, 7], cw[c, 8], cw[c, 9], cw[c, 10], cw[c, 11]
-    px, py, pz = _cross(ox, oy, oz, sx, sy, sz)
-    jx, jy, jz = _inertia_times(bed.cell_mom, c, ox, oy, oz)
+    px, py, pz = _cross(ox, oy, oz, sx - mass * cw[c, 0], sy - mass * cw[c, 1], sz - mass * cw[c, 2])
+    jx, jy, jz = _inertia_times(bed, prm, c, ox, oy, oz)
     kt = 0.5 * mass * (vx * vx + vy * vy + vz * vz) + vx * px + vy * py + vz * pz \
         + 0.5 * (ox * jx + oy * jy + oz * jz)
     kr = 0.5 * n * prm[P_I] * (ox * ox + oy * oy + oz * oz)
@@ -649,14 +678,17 @@ def _sleep_step(c, bed, geom, prm, p_ref, u, udd, dcx, dcy, dcz, vcx, vcy, vcz, 
     acy = udd[1] + by
     acz = udd[2] + bz
     sx, sy, sz = _first_moment(c, bed, prm, dcx, dcy, dcz, u[3], u[4], u[5])
-    # load on the particles less their weight: sum m (a_c + alpha x (x)) + m g e_z
+    sx -= mass * dcx  # about the cell's centre: levers x - dc
+    sy -= mass * dcy
+    sz -= mass * dcz
+    # load on the particles less their weight: sum m (a_c + alpha x (x - dc)) + m g e_z
     qx, qy, qz = _cross(udd[3], udd[4], udd[5], sx, sy, sz)
     fx = mass * acx + qx
     fy = mass * acy + qy
     fz = mass * (acz + g) + qz
-    # its moment about the cell-frame origin: S x (a_c + g e_z) + (tr Q - Q) alpha + spin
+    # its moment at the levers x - dc: S x (a_c + g e_z) + J alpha + spin
     mx, my, mz = _cross(sx, sy, sz, acx, acy, acz + g)
-    jx, jy, jz = _inertia_times(mom, c, udd[3], udd[4], udd[5])
+    jx, jy, jz = _inertia_times(bed, prm, c, udd[3], udd[4], udd[5])
     ip = n * prm[P_I]
     cw = bed.cell_wr
     cw[c, 0] = -fx
@@ -690,7 +722,9 @@ def _wake(c, s0, s1, bed):
         x[i, 0] += ddx + rx
         x[i, 1] += ddy + ry
         x[i, 2] += ddz + rz
-        qx, qy, qz = _cross(cw[c, 9], cw[c, 10], cw[c, 11], x[i, 0], x[i, 1], x[i, 2])
+        px, py, pz = _material(x[i, 0], x[i, 1], x[i, 2], cw[c, 0], cw[c, 1], cw[c, 2], cw[c, 3], cw[c, 4],
+                               cw[c, 5])
+        qx, qy, qz = _cross(cw[c, 9], cw[c, 10], cw[c, 11], px, py, pz)
         v[i, 0] = cw[c, 6] + qx
         v[i, 1] = cw[c, 7] + qy
         v[i, 2] = cw[c, 8] + qz
@@ -753,8 +787,8 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
     _clear_loads(s0, s1, f, tq, acc_p, prm)
     un, ut = _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, bed.nb, bed.nb_n, bed.xi_p, prm)
     un, ut, win, dn_w, wt_w, dr_w = _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, bed.xi_w,
-                                                   planes, cell_wr, prm, vcx, vcy, vcz,
-                                                   ox, oy, oz, un, ut)
+                                                   planes, cell_wr, prm, vcx, vcy, vcz, ox, oy, oz,
+                                                   dcx, dcy, dcz, u[3], u[4], u[5], un, ut)
     if advance:
         _kick_and_ledger(c, s0, s1, v, w, f, tq, acc_p, cell_en, cell_ut, prm, win, dn_w, wt_w,
                          dr_w, ut)
@@ -762,7 +796,8 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
     cell_ut[c] = ut
     if advance:
         _keep_cell_u(c, bed.cell_u, dcx, dcy, dcz, u)
-    if calm and bed.calm[c] >= prm[P_SLEEP_N] and _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz):
+    if calm and bed.calm[c] >= prm[P_SLEEP_N] and _quiet(s0, s1, v, x, prm, vcx, vcy, vcz, ox, oy, oz,
+                                                         dcx, dcy, dcz, u[3], u[4], u[5]):
         _fall_asleep(c, s0, s1, bed, geom, prm, u, dcx, dcy, dcz, vcx, vcy, vcz, ox, oy, oz)
 
 
@@ -804,7 +839,8 @@ def _fall_asleep(c, s0, s1, bed, geom, prm, u, dcx, dcy, dcz, vcx, vcy, vcz, ox,
     for k in range(9):
         mom[c, k] = 0.0
     for i in range(s0, s1):
-        ax, ay, az = _cross(ox, oy, oz, x[i, 0], x[i, 1], x[i, 2])
+        px, py, pz = _material(x[i, 0], x[i, 1], x[i, 2], dcx, dcy, dcz, u[3], u[4], u[5])
+        ax, ay, az = _cross(ox, oy, oz, px, py, pz)
         rx = vcx + ax
         ry = vcy + ay
         rz = vcz + az
@@ -878,7 +914,7 @@ def _all_cells(bed, geom, prm, p_ref, u, ud, udd, advance):
 
 
 @njit(cache=True)
-def _reduce(bed, geom, p_ref, u, out, acc, accumulate):
+def _reduce(bed, geom, p_ref, out, acc, accumulate):
     """Sum the per-cell wrenches and energies, times the weights, in cell order."""
     cell_wr = bed.cell_wr
     cell_en = bed.cell_en
@@ -891,9 +927,9 @@ def _reduce(bed, geom, p_ref, u, out, acc, accumulate):
         fx = cell_wr[c, 0]
         fy = cell_wr[c, 1]
         fz = cell_wr[c, 2]
-        lx = cell_pos[c, 0] - p_ref[0] - u[0]
-        ly = cell_pos[c, 1] - p_ref[1] - u[1]
-        lz = cell_pos[c, 2] - p_ref[2] - u[2]
+        lx = cell_pos[c, 0] - p_ref[0]
+        ly = cell_pos[c, 1] - p_ref[1]
+        lz = cell_pos[c, 2] - p_ref[2]
         mx, my, mz = _cross(lx, ly, lz, fx, fy, fz)
         out[0] += wt * fx
         out[1] += wt * fy
@@ -933,21 +969,23 @@ def dem_step(bed, geom, prm, p_ref, u, ud, udd, out, acc):
         sleep).
     out : ndarray, (6,)
         Written: wrench ``[Fx, Fy, Fz, Mx, My, Mz]`` [N, N m] that the particles exert on
-        the platform at the end of the step, all cells times their weights, moment about
-        the displaced reference point ``p_ref + u[:3]``.  Includes the particles' weight.
+        the platform at the end of the step, all cells times their weights: the generalised
+        force of the platform's linearised rigid motion u about p_ref (moments at the
+        contact points' reference positions, so that ``out . ud`` is the walls' power on the
+        particles).  Includes the particles' weight.
     acc : ndarray, (4,)
         Incremented (weighted): ``[work done by the walls on the particles, dissipated in
         normal damping, dissipated in tangential contacts, dissipated by rolling]`` [J].
     """
     _all_cells(bed, geom, prm, p_ref, u, ud, udd, True)
-    _reduce(bed, geom, p_ref, u, out, acc, True)
+    _reduce(bed, geom, p_ref, out, acc, True)
 
 
 @njit(cache=True)
 def dem_prime(bed, geom, prm, p_ref, u, ud, out):
     """Evaluate the forces at the current state without advancing (before the first step)."""
     _all_cells(bed, geom, prm, p_ref, u, ud, ud, False)
-    _reduce(bed, geom, p_ref, u, out, out, False)
+    _reduce(bed, geom, p_ref, out, out, False)
 
 
 @njit(cache=True)
@@ -1093,10 +1131,7 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     for c in range(ncell):
         for k in range(4):
             acc[k] += weights[c] * cell_acc[c, k]
-    uf = np.zeros(6)
-    t = t0 + nsteps * dt
-    uf[axis] = amp * math.sin(omega * t)
-    _reduce(bed, geom, p_ref, uf, wrench, acc, False)
+    _reduce(bed, geom, p_ref, wrench, acc, False)
     worst = -np.inf
     for c in range(ncell):
         if cell_worst[c] > worst:
