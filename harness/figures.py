@@ -3,6 +3,8 @@
 * the paper's Figs. 3-14, one per input-output pair, one curve per fill fraction:
   :func:`figure_data` computes what a figure shows (pure, from the Dataset), :func:`plot_pair`
   draws it and :func:`paper_figures` writes all twelve;
+* with excitation levels, :func:`level_figures`: the family of FRFs over level and the
+  damper's characteristic curves (peak and equivalent damping against level);
 * :func:`plot_transmissibility`: log magnitudes of a few complex FRFs (``mgsp linear-frf``);
 * :func:`plot_cell_energy`: the energy ledger of a shaken-cell run over time (``mgsp cell``).
 """
@@ -17,7 +19,7 @@ import numpy as np
 
 from harness.results import LABEL, PAPER_FIGURE, PAPER_PAIRS
 
-__all__ = ["FigureData", "figure_data", "paper_figures", "plot_cell_energy", "plot_pair",
+__all__ = ["FigureData", "figure_data", "level_figures", "paper_figures", "plot_cell_energy", "plot_pair",
            "plot_transmissibility"]
 
 
@@ -107,8 +109,15 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_labe
 
 
 def paper_figures(ds, out_dir: str | Path) -> list[Path]:
-    """The paper's Figs. 3-14 for the inputs present in the Dataset; returns the PNG paths."""
+    """The paper's Figs. 3-14 for the inputs present in the Dataset; returns the PNG paths.
+    With levels, one set per level in ``level_<value>/`` and the level figures
+    (:func:`level_figures`) beside them."""
     out_dir = Path(out_dir)
+    if "level" in ds.dims:
+        paths = []
+        for v in ds["level"].values:
+            paths += paper_figures(ds.sel(level=v), out_dir / f"level_{float(v):.6g}")
+        return paths + level_figures(ds, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     inputs = set(str(i) for i in ds["input"].values)
     note = ds.attrs.get("excitation", "")
@@ -167,3 +176,60 @@ def plot_cell_energy(result, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def level_figures(ds, out_dir: str | Path) -> list[Path]:
+    """With levels: per direct pair and fill the family of ``|H|`` over level
+    (``family_<in>_fill<%>.png``), and per direct pair the characteristic curves, peak
+    ``|H|`` and the equivalent damping ratios against level, one curve per fill
+    (``level_<in>.png``); returns the PNG paths."""
+    from harness.results import level_characteristics
+
+    plt = _pyplot()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ch = level_characteristics(ds)
+    rest = {g: ds[g].values[0] for g in ch["peak"].dims if g not in ("level", "fill", "input")}
+    unit = ds["level"].attrs.get("long_name", "level")
+    f = ds["frequency"].values
+    paths = []
+    for i in ds["input"].values:
+        for fill in ds["fill"].values:
+            fig, ax = plt.subplots(figsize=(7.0, 4.5))
+            for v in ds["level"].values:
+                mag = np.abs(ds["H"].sel(input=i, output=i, fill=fill, level=v, **rest).values)
+                has = np.isfinite(mag)
+                ax.semilogy(f[has], mag[has], lw=1.1, marker="o" if has.sum() <= 100 else None, ms=3,
+                            label=f"level {float(v):g}")
+            ax.set_xlabel("frequency [Hz]")
+            ax.set_ylabel(f"|{LABEL[i]}/{LABEL[i]}|")
+            ax.set_title(f"{LABEL[i]} input, {100 * float(fill):g} % fill: the family over level", fontsize=9)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8, title=textwrap.shorten(unit, 60), title_fontsize=7)
+            fig.tight_layout()
+            path = out_dir / f"family_{i}_fill{100 * float(fill):02.0f}.png"
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+            paths.append(path)
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.0, 4.2))
+        levels = ds["level"].values.astype(float)
+        for fill in ds["fill"].values:
+            c = ch.sel(input=i, fill=fill, **rest)
+            label = f"{100 * float(fill):g} % fill"
+            (line,) = a1.loglog(levels, c["peak"].values, marker="o", label=label)
+            a2.loglog(levels, c["zeta_peak"].values, marker="o", color=line.get_color(),
+                      label=f"{label}, 1/(2|H|)")
+            a2.loglog(levels, c["zeta_half_power"].values, marker="s", ls="--", color=line.get_color(),
+                      label=f"{label}, half power")
+        for ax, name in ((a1, f"peak |{LABEL[i]}/{LABEL[i]}|"), (a2, "equivalent damping ratio")):
+            ax.set_xlabel(textwrap.shorten(unit, 60))
+            ax.set_ylabel(name)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.suptitle(f"{LABEL[i]} input: the damper against excitation level", fontsize=10)
+        fig.tight_layout()
+        path = out_dir / f"level_{i}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths

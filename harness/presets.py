@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mgsp_core.config import STANDARD_GRAVITY_M_S2
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS, design_from_parameters
 from mgsp_core.validation import (
     InputError,
@@ -47,6 +48,8 @@ PAPER_OUTPUTS = {"x": ("x", "y", "z"), "y": ("x", "y", "z"), "z": ("x", "y", "z"
 ESTIMATORS = ("tfestimate", "full-record")
 #: excitations (see SweepSettings.excitation)
 EXCITATIONS = ("swept", "stepped")
+#: how excitation levels are given (see SweepSettings.levels)
+LEVEL_KINDS = ("displacement", "acceleration")
 #: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
                   55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
@@ -111,7 +114,18 @@ class SweepSettings:
     output_interval_s : float
         Communication step = output interval [s]; ``f_end < 1 / (2 output_interval_s)``.
     amplitude_m, amplitude_rad : float
-        Base displacement amplitude of a translational [m] and a rotational [rad] input.
+        Base displacement amplitude of a translational [m] and a rotational [rad] input
+        (without `levels`).
+    levels : tuple of float
+        Excitation levels, each a dimension value of the results (``level``); empty = the
+        one level of `amplitude_m` / `amplitude_rad`. With `level_kind` ``"displacement"``
+        the base displacement amplitude [m for translations, rad for rotations]; with
+        ``"acceleration"`` the base acceleration amplitude in g (9.80665 m/s^2) for
+        translations and, for rotations, the acceleration of the top platform's rim (its
+        radius times the angular acceleration) in g; the base then moves ``a / (2 pi f)^2``
+        at each frequency f.
+    level_kind : str
+        ``"displacement"`` or ``"acceleration"`` (see `levels`).
     estimator : str
         FRF estimator of a swept sine. ``"tfestimate"`` (default): Welch H1 with MATLAB's
         defaults (Hamming window, `n_segments` segments, 50 % overlap), as the paper; on a
@@ -149,6 +163,8 @@ class SweepSettings:
     output_interval_s: float = 2e-5
     amplitude_m: float = 1e-5
     amplitude_rad: float = 1e-4
+    levels: tuple = ()
+    level_kind: str = "displacement"
     estimator: str = "tfestimate"
     n_segments: int = 8
     parameters: dict = field(default_factory=dict)
@@ -178,6 +194,12 @@ class SweepSettings:
         for name, check in _FIELD_CHECKS.items():
             check(name, getattr(self, name))
         check_choice("excitation", self.excitation, EXCITATIONS)
+        check_choice("level_kind", self.level_kind, LEVEL_KINDS)
+        levels = tuple(float(v) for v in _as_tuple(self.levels))
+        for v in levels:
+            check_positive("level", v)
+        if len(set(levels)) != len(levels):
+            fail("levels", levels, "must not repeat a value")
         check_choice("estimator", self.estimator, ESTIMATORS)
         if not self.f_end > self.f_start:
             fail("f_end", self.f_end, f"must exceed f_start = {self.f_start:g} Hz")
@@ -207,7 +229,7 @@ class SweepSettings:
             if k in params:
                 fail(f"grid.{k}", values, f"{k} is also a fixed parameter")
             grid[k] = vals
-        out = dataclasses.replace(self, fills=fills, inputs=inputs, frequencies_hz=steps,
+        out = dataclasses.replace(self, fills=fills, inputs=inputs, frequencies_hz=steps, levels=levels,
                                   parameters=params, grid=grid)
         for combo in itertools.product(*grid.values()):  # every grid point's design is valid
             fmu_design({**params, **dict(zip(grid, combo)), "fill_fraction": max(fills)})
@@ -249,7 +271,8 @@ class SweepSettings:
 
     def excitation_label(self) -> str:
         """One line describing the excitation."""
-        amp = f"amplitude {self.amplitude_m:g} m / {self.amplitude_rad:g} rad"
+        amp = (f"levels {', '.join(f'{v:g}' for v in self.levels)} ({self.level_label()})" if self.levels
+               else f"amplitude {self.amplitude_m:g} m / {self.amplitude_rad:g} rad")
         if self.excitation == "swept":
             return (f"linear swept sine {self.f_start:g}-{self.f_end:g} Hz in {self.sweep_duration_s:g} s "
                     f"(paper Eq. 7), C2 taper {self.ramp_s:g} s, tail {self.tail_s:g} s, {amp}, "
@@ -266,8 +289,26 @@ class SweepSettings:
                 f"{self.output_interval_s:g} s")
 
     def amplitude(self, axis: str) -> float:
-        """Base displacement amplitude for an input axis [m or rad]."""
+        """Base displacement amplitude for an input axis without levels [m or rad]."""
         return self.amplitude_rad if axis.startswith("r") else self.amplitude_m
+
+    def base_amplitude(self, axis: str, level: float | None, rim_radius_m: float) -> tuple:
+        """The base motion of an input axis at a level (None: no levels): (amplitude,
+        amplitude kind) as :func:`harness.excitation.linear_sweep` and the stepped sine take
+        them, [m or rad] for ``"displacement"``, [m/s^2 or rad/s^2] for ``"acceleration"``;
+        `rim_radius_m` [m] is the top platform's radius (a rotation's level at its rim)."""
+        if level is None:
+            return self.amplitude(axis), "displacement"
+        if self.level_kind == "displacement":
+            return level, "displacement"
+        a = level * STANDARD_GRAVITY_M_S2
+        return (a / rim_radius_m if axis.startswith("r") else a), "acceleration"
+
+    def level_label(self) -> str:
+        """Unit and meaning of the ``level`` dimension."""
+        if self.level_kind == "displacement":
+            return "base displacement amplitude [m for translations, rad for rotations]"
+        return "base acceleration amplitude [g; for rotations at the top platform's rim]"
 
     def frf_settings(self, n_samples: int):
         """The :class:`harness.frf.WelchSettings` of this estimator for a record of `n_samples`."""
@@ -290,8 +331,10 @@ class SweepSettings:
     def excitation_key(self) -> dict:
         """The settings that determine one case's result besides its own coordinates."""
         d = dataclasses.asdict(self)
-        for k in ("preset", "fills", "inputs", "grid", "jobs"):
-            d.pop(k)
+        for k in ("preset", "fills", "inputs", "grid", "jobs", "levels"):
+            d.pop(k)  # the case's own coordinates, or no part of its result
+        if d["level_kind"] == "displacement":  # the key of the settings before the field existed
+            d.pop("level_kind")
         if not d["peak_resolution_hz"]:  # off: the key of the settings before the field existed
             d.pop("peak_resolution_hz")
         return d
@@ -306,6 +349,7 @@ class SweepSettings:
         d = dataclasses.asdict(self)
         d["fills"], d["inputs"] = list(self.fills), list(self.inputs)
         d["frequencies_hz"] = list(self.frequencies_hz)
+        d["levels"] = list(self.levels)
         d["grid"] = {k: list(v) for k, v in self.grid.items()}
         return d
 

@@ -1,7 +1,8 @@
 """Sweep results: the xarray Dataset, its NetCDF/CSV/UFF58 files and the summary table.
 
 * :func:`assemble` -- the case results of :func:`harness.sweep.run_sweep` as one Dataset:
-  dims ``(*grid, fill, input, output, frequency)``; ``H`` (complex transmissibility, payload
+  dims ``(*grid, [level,] fill, input, output, frequency)`` (``level`` with levels);
+  ``H`` (complex transmissibility, payload
   CM displacement over base displacement, m/m, rad/rad, or mixed for translation-rotation
   pairs), ``coherence``, per-case ``dissipated_energy_j``, ``max_kinetic_energy_j``,
   ``wall_time_s``; the settings as JSON in ``attrs['settings']``.
@@ -26,7 +27,8 @@ import numpy as np
 from harness.presets import EXACT_RESOLUTION_HZ, SweepSettings
 from mgsp_core.interface import AXES
 
-__all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "peak_amplification",
+__all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "half_power_damping",
+           "level_characteristics", "level_table", "peak_amplification",
            "read_netcdf", "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
            "write_uff58"]
 
@@ -67,7 +69,9 @@ def assemble(results: dict, settings: SweepSettings):
         if not stepped:
             raise ValueError("swept-sine cases with different frequency bins cannot be assembled")
         freq = np.unique(np.concatenate(list(case_freq.values())))
-    shape_case = [len(settings.grid[g]) for g in grid_names] + [len(settings.fills), len(settings.inputs)]
+    levels = ["level"] if settings.levels else []
+    shape_case = ([len(settings.grid[g]) for g in grid_names] + [len(settings.levels)] * len(levels)
+                  + [len(settings.fills), len(settings.inputs)])
     H = np.full(shape_case + [len(AXES), freq.size], np.nan + 0j)
     coh = np.full(H.shape, np.nan)
     per_case = {k: np.full(shape_case, np.nan) for k in
@@ -79,6 +83,7 @@ def assemble(results: dict, settings: SweepSettings):
     exact = np.zeros(shape_case, dtype=bool)
     for case, r in results.items():
         idx = tuple(settings.grid[g].index(v) for g, v in case.grid) + (
+            (settings.levels.index(case.level),) if levels else ()) + (
             settings.fills.index(case.fill), settings.inputs.index(case.input))
         at = np.searchsorted(freq, case_freq[case])
         H[idx][:, at] = r["H"]  # H[idx] is a view
@@ -91,9 +96,11 @@ def assemble(results: dict, settings: SweepSettings):
             settled[idx + (at,)] = r["step_settled"]
         measured[idx + (at,)] = True
         exact[idx] = r.get("exact", False)
-    dims_case = grid_names + ["fill", "input"]
+    dims_case = grid_names + levels + ["fill", "input"]
     dims = dims_case + ["output", "frequency"]
     coords = {g: list(settings.grid[g]) for g in grid_names}
+    if levels:
+        coords["level"] = list(settings.levels)
     coords.update(fill=list(settings.fills), input=list(settings.inputs), output=list(AXES),
                   frequency=freq)
     ds = xr.Dataset(
@@ -121,6 +128,8 @@ def assemble(results: dict, settings: SweepSettings):
             "long_name": "time spent at the step frequency", "units": "s"})
     ds["frequency"].attrs["units"] = "Hz"
     ds["fill"].attrs.update(units="1", long_name="fill fraction")
+    if levels:
+        ds["level"].attrs.update(long_name=settings.level_label(), level_kind=settings.level_kind)
     ds.attrs.update(
         title="MGSP particle-damped isolator: base-to-payload transmissibility",
         estimator=settings.estimator_label() + (
@@ -142,6 +151,72 @@ def peak_amplification(ds):
     """
     mag = np.abs(ds["H"])
     return mag.max("frequency"), mag.idxmax("frequency")
+
+
+def half_power_damping(frequency, magnitude):
+    """Damping ratio from the half-power band of the largest peak of ``|H|`` [-]: the
+    frequencies where ``|H|`` falls to peak / sqrt(2) on either side (linear interpolation
+    between the measured points), ``(f2 - f1) / (2 f_peak)``; nan where a side is not
+    bracketed by points closer than half the band (interpolating farther misplaces it).
+    frequency (n,) [Hz] increasing, magnitude (n,) (nan = none)."""
+    has = np.isfinite(magnitude)
+    f, m = np.asarray(frequency)[has], np.asarray(magnitude)[has]
+    if f.size < 3:
+        return np.nan
+    k = int(np.argmax(m))
+    half = m[k] / np.sqrt(2.0)
+    below = np.flatnonzero(m[:k] < half)
+    above = np.flatnonzero(m[k + 1:] < half) + k + 1
+    if below.size == 0 or above.size == 0:
+        return np.nan
+    i, j = below[-1], above[0]
+    f1 = np.interp(half, [m[i], m[i + 1]], [f[i], f[i + 1]])
+    f2 = np.interp(half, [m[j], m[j - 1]], [f[j], f[j - 1]])
+    if max(f[i + 1] - f[i], f[j] - f[j - 1]) > 0.5 * (f2 - f1):
+        return np.nan
+    return float((f2 - f1) / (2.0 * f[k]))
+
+
+def level_characteristics(ds):
+    """The damper's characteristic curves over level: per direct pair (an input's own
+    output), fill and level, the peak ``|H|``, its frequency [Hz], the equivalent damping
+    ratio of a single mode with that peak height, ``1 / (2 |H|_peak)`` [-], and the
+    half-power damping ratio (:func:`half_power_damping`) [-].
+
+    Returns
+    -------
+    xarray.Dataset
+        Variables ``peak``, ``peak_frequency_hz``, ``zeta_peak``, ``zeta_half_power``, dims
+        ``(*grid, level, fill, input)``.
+    """
+    import xarray as xr
+
+    peak, f_peak = peak_amplification(ds)
+    own = xr.DataArray(ds["input"].values, dims="input")  # the diagonal: each input's own output
+    h = np.abs(ds["H"]).sel(output=own).drop_vars("output")
+    zeta_hp = xr.apply_ufunc(lambda m: half_power_damping(ds["frequency"].values, m), h,
+                             input_core_dims=[["frequency"]], vectorize=True)
+    top = peak.sel(output=own).drop_vars("output")
+    return xr.Dataset({"peak": top, "peak_frequency_hz": f_peak.sel(output=own).drop_vars("output"),
+                       "zeta_peak": 0.5 / top, "zeta_half_power": zeta_hp})
+
+
+def level_table(ds) -> str:
+    """Markdown: per direct pair and fill, peak |H| and the two damping ratios at each level."""
+    ch = level_characteristics(ds)
+    levels = [float(v) for v in ds["level"].values]
+    head = ["pair", "fill"] + [f"level {v:g}" for v in levels]
+    rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    rest = {g: ch[g].values[0] for g in ch["peak"].dims if g not in ("level", "fill", "input")}
+    for i in ch["input"].values:
+        for f in ch["fill"].values:
+            c = ch.sel(input=i, fill=f, **rest)
+            cells = [f"{_fmt(float(c['peak'].sel(level=v)))} (ζ {float(c['zeta_peak'].sel(level=v)):.3g}"
+                     f" / {float(c['zeta_half_power'].sel(level=v)):.3g})" for v in levels]
+            rows.append(f"| {LABEL[i]}/{LABEL[i]} | {100 * float(f):g} % | " + " | ".join(cells) + " |")
+    rows += ["", f"Level: {ds['level'].attrs.get('long_name', '')}. Each cell: peak |H| (ζ from the peak "
+                 "height, 1/(2 |H|); ζ from the half-power band, nan where the steps do not bracket it)."]
+    return "\n".join(rows)
 
 
 def peak_settled(ds):
@@ -364,8 +439,16 @@ def write_all(ds, out_dir) -> dict:
     table = out_dir / "summary.md"
     settings = json.loads(ds.attrs["settings"])
     wall = ds["wall_time_s"]
+    if "level" in ds.dims:
+        tables = []
+        for v in ds["level"].values:
+            tables += [f"## Level {float(v):g} ({ds['level'].attrs['long_name']})", "",
+                       summary_table(ds, {"level": v}), ""]
+        tables += ["## The damper over level", "", level_table(ds), ""]
+    else:
+        tables = [summary_table(ds), ""]
     text = [f"# Peak amplification: ours ({settings['preset']} preset) beside the paper's", "",
-            summary_table(ds), "", f"- Excitation: {ds.attrs['excitation']}.",
+            *tables, f"- Excitation: {ds.attrs['excitation']}.",
             f"- Estimator: {ds.attrs['estimator']}.", f"- Rotational input: {ds.attrs['rotational_input']}.",
             f"- FMU parameters: {json.dumps(settings['parameters'])}"
             + (f"; grid {json.dumps(settings['grid'])}" if settings['grid'] else "") + ".",

@@ -49,15 +49,21 @@ class Case:
         Fill fraction [-].
     grid : tuple of (str, value)
         Values of the settings' extra grid parameters.
+    level : float or None
+        Excitation level (see :attr:`SweepSettings.levels`); None without levels.
     """
 
     input: str
     fill: float
     grid: tuple = ()
+    level: float | None = None
 
     def name(self) -> str:
-        """File-name-safe label, e.g. ``z_fill0.2500`` or ``rx_fill0.9300_restitution0.8``."""
+        """File-name-safe label, e.g. ``z_fill0.2500``, ``rx_fill0.9300_restitution0.8`` or
+        ``x_fill0.5000_level0.5``."""
         extra = "".join(f"_{k}{v}" for k, v in self.grid)
+        if self.level is not None:
+            extra += f"_level{self.level:.6g}"
         return re.sub(r"[^A-Za-z0-9_.+-]", "-", f"{self.input}_fill{self.fill:.4f}{extra}")
 
     def parameters(self, settings: SweepSettings) -> dict:
@@ -69,11 +75,12 @@ class Case:
 
 
 def cases(settings: SweepSettings) -> list[Case]:
-    """All cases of a (validated) settings' grid, in grid order."""
+    """All cases of a (validated) settings' grid, in grid order (grid, level, input, fill)."""
     names = list(settings.grid)
     combos = list(itertools.product(*(settings.grid[n] for n in names))) or [()]
-    return [Case(a, f, tuple(zip(names, combo)))
-            for combo in combos for a in settings.inputs for f in settings.fills]
+    levels = settings.levels or (None,)
+    return [Case(a, f, tuple(zip(names, combo)), level)
+            for combo in combos for level in levels for a in settings.inputs for f in settings.fills]
 
 
 def case_path(out_dir: str | Path, settings: SweepSettings, case: Case) -> Path:
@@ -189,8 +196,9 @@ def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured
     from harness.master import base_motion_input
 
     h = s.output_interval_s
-    ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, s.amplitude(case.input), t_ramp=s.ramp_s,
-                      t_tail=s.tail_s)
+    amplitude, kind = _base_amplitude(case, s)
+    ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, amplitude, amplitude_kind=kind,
+                      t_ramp=s.ramp_s, t_tail=s.tail_s)
     rec = master.run(base_motion_input(case.input, ex), RECORDED, h, case.parameters(s),
                      stop_time=float(ex.time[-1]), step_finished=_percent(progress, float(ex.time[-1])))
     n = min(ex.time.size, rec.time.size)
@@ -203,6 +211,14 @@ def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured
     band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
     return _Measured(est.frequency[band], est.H[:, band], est.coherence[:, band], outputs,
                      float(rec.time[n - 1]), est.settings.nperseg, est.settings.nfft)
+
+
+def _base_amplitude(case: Case, s: SweepSettings) -> tuple:
+    """(amplitude, kind) of the case's base motion (:meth:`SweepSettings.base_amplitude`)."""
+    from harness.presets import fmu_design
+
+    rim = fmu_design(case.parameters(s)).top_platform.radius_m if case.level is not None else 0.0
+    return s.base_amplitude(case.input, case.level, rim)
 
 
 def _percent(progress, t_stop: float):
@@ -234,8 +250,9 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, s.output_interval_s,
                                  case.parameters(s))
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
-    steps = measure_stepped(advance, y0, s.frequencies_hz, s.output_interval_s, s.amplitude(a),
-                            s.dwell_rule(), judged, progress=progress,
+    amplitude, kind = _base_amplitude(case, s)
+    steps = measure_stepped(advance, y0, s.frequencies_hz, s.output_interval_s, amplitude,
+                            s.dwell_rule(), judged, amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation
     outputs = dict(zip(RECORDED, steps.outputs))

@@ -52,6 +52,10 @@ __all__ = [
 ]
 
 
+#: standard gravity [m/s^2]: the default gravity and the unit "g" of excitation levels
+STANDARD_GRAVITY_M_S2 = 9.80665
+
+
 @dataclass(frozen=True)
 class Payload:
     """The payload: a rigid body lumped at its centre of mass (CM)."""
@@ -260,7 +264,7 @@ class Structure:
     elements_per_hinge: int = 2
     elements_per_connector: int = 2
     elements_per_bellows: int = 4
-    gravity_m_s2: float = 9.80665
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2
 
     def __post_init__(self):
         check_range("structure.damping_ratio", self.damping_ratio, 0.0, 1.0, hi_open=True)

@@ -16,6 +16,7 @@ from harness.presets import PAPER, QUICK, SweepSettings, apply_overrides, load_t
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.sweep import cases, run_sweep
 from mgsp_core.interface import AXES
+from mgsp_core.validation import InputError
 
 #: two tiny zero-fill cases (coarse step, short sweep) for the resume and cluster tests
 TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.0, f_end=100.0,
@@ -337,3 +338,83 @@ def test_exact_column_locates_the_linear_peak(tmp_path):
     assert abs(f_step - dense[np.argmax(h)]) <= EXACT_RESOLUTION_HZ
     assert float(z.max()) == pytest.approx(h.max(), rel=1e-3)
     assert ds.sizes["frequency"] > len(s.frequencies_hz)
+
+
+def test_levels_are_a_dimension(tmp_path):
+    """Excitation levels: a `level` dimension in the Dataset, a column of the CSV, files of
+    the UFF58 and sections of the summary; the level figures are written. Exact (zero-fill)
+    cases answer every level alike (the linear model does not depend on it)."""
+    from harness.figures import paper_figures
+    from harness.results import level_characteristics, write_all
+
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rx"), excitation="stepped",
+                      frequencies_hz=(5.0, 25.0, 29.0, 31.0, 36.0, 100.0), peak_resolution_hz=0.1,
+                      levels=(0.1, 1.0), level_kind="acceleration", jobs=1).validated()
+    assert [c.name() for c in cases(s)][:2] == ["z_fill0.0000_level0.1", "rx_fill0.0000_level0.1"]
+    ds = assemble(run_sweep(s, tmp_path / "sweep", cache_dir=tmp_path / "no-fmu", progress=False), s)
+    assert ds["H"].dims == ("level", "fill", "input", "output", "frequency")
+    np.testing.assert_array_equal(ds["H"].sel(level=0.1).values, ds["H"].sel(level=1.0).values)
+    ch = level_characteristics(ds)
+    z = ch.sel(input="z", fill=0.0, level=1.0)
+    assert float(z["peak"]) > 250 and float(z["zeta_peak"]) == pytest.approx(0.5 / float(z["peak"]))
+    assert np.isnan(float(z["zeta_half_power"])), "the steps do not bracket a 0.05 Hz band"
+    paths = write_all(ds, tmp_path / "out")
+    text = paths["table"].read_text()
+    assert "## Level 0.1 (base acceleration amplitude [g" in text and "## The damper over level" in text
+    with open(paths["csv"]) as fh:
+        assert next(csv.reader(fh))[0] == "level"
+    assert len(paths["uff58"]) == 2
+    figs = {p.name for p in paper_figures(ds, tmp_path / "figures")}
+    assert {"level_z.png", "level_rx.png", "family_z_fill00.png"} <= figs
+
+
+def test_level_amplitudes():
+    """A level is the base displacement [m, rad], or the base acceleration in g (a rotation's
+    at the top platform's rim); bad levels are refused naming the field."""
+    s = SweepSettings(levels=(0.5,), level_kind="acceleration").validated()
+    assert s.base_amplitude("x", 0.5, 0.2) == (pytest.approx(0.5 * 9.80665), "acceleration")
+    assert s.base_amplitude("rz", 0.5, 0.2) == (pytest.approx(0.5 * 9.80665 / 0.2), "acceleration")
+    d = SweepSettings(levels=(1e-5, 1e-4)).validated()
+    assert d.base_amplitude("rx", 1e-4, 0.2) == (1e-4, "displacement")
+    assert d.base_amplitude("rx", None, 0.2) == (d.amplitude_rad, "displacement")
+    for bad, field in (({"levels": (0.0,)}, "level"), ({"levels": (1.0, 1.0)}, "levels"),
+                       ({"level_kind": "velocity"}, "level_kind")):
+        with pytest.raises(InputError, match=field):
+            SweepSettings(**bad).validated()
+
+
+def test_half_power_damping_of_a_single_mode():
+    """The half-power band of a base-excited single mode (zeta = 0.02) sampled every 0.05 Hz
+    gives zeta within 2 %; sampled every 2 Hz the band (1.2 Hz) is not bracketed: nan."""
+    from harness.results import half_power_damping
+
+    for df, expect in ((0.05, 0.02), (2.0, None)):
+        f = np.arange(5.0, 60.0, df)
+        r = f / 30.0
+        m = np.abs((1 + 0.04j * r) / (1 - r**2 + 0.04j * r))
+        z = half_power_damping(f, m)
+        if expect is None:
+            assert np.isnan(z)
+        else:
+            assert z == pytest.approx(expect, rel=0.02)
+
+
+@pytest.mark.fmu
+def test_acceleration_level_drives_the_fmu(cache):
+    """A case at an acceleration level of 0.2 g (Z, zero fill, simulated through the FMU):
+    the payload's steady amplitude is |H| times the base displacement 0.2 g / (2 pi f)^2."""
+    from harness.master import FmuMaster, ensure_fmu
+    from harness.sweep import Case, _run_stepped
+
+    f = 40.0
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z",), excitation="stepped", frequencies_hz=(f,),
+                      settle_s=0.2, measure_s=0.1, settle_tolerance=0.002, output_interval_s=2e-5,
+                      levels=(0.2,), level_kind="acceleration",
+                      parameters={"structural_damping_ratio": 0.05}, jobs=1).validated()
+    with FmuMaster(ensure_fmu(cache)) as master:
+        m = _run_stepped(Case("z", 0.0, level=0.2), s, master)
+    z = m.outputs["payload_z"]
+    last = z[-int(round(1 / f / s.output_interval_s)):]  # the last cycle
+    amplitude = 0.5 * (last.max() - last.min())
+    base = 0.2 * 9.80665 / (2 * np.pi * f) ** 2
+    assert amplitude == pytest.approx(abs(m.H[2, 0]) * base, rel=1e-2)

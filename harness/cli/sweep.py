@@ -16,6 +16,7 @@ from harness.presets import (
     ESTIMATORS,
     EXCITATIONS,
     FMU_PARAMETERS,
+    LEVEL_KINDS,
     PRESETS,
     apply_overrides,
     load_toml,
@@ -57,6 +58,11 @@ def add_settings_arguments(p) -> None:
     p.add_argument("--max-dwell", type=float, dest="max_dwell_s", help="longest dwell of a step [s] (stepped)")
     p.add_argument("--peak-resolution", type=float, dest="peak_resolution_hz",
                    help="add steps around each peak until it is located within this [Hz] (stepped; 0 = off)")
+    p.add_argument("--levels", type=_floats,
+                   help="excitation levels, comma-separated: a dimension of the results (see --level-kind)")
+    p.add_argument("--level-kind", choices=LEVEL_KINDS, dest="level_kind",
+                   help="displacement: levels in m (translations) and rad (rotations); acceleration: "
+                        "in g (rotations: at the top platform's rim)")
     p.add_argument("--f-start", type=float, help="sweep start frequency [Hz]")
     p.add_argument("--f-end", type=float, help="sweep end frequency [Hz] (below Nyquist of --output-interval)")
     p.add_argument("--duration", type=float, dest="sweep_duration_s", help="sweep duration [s]")
@@ -97,7 +103,7 @@ def settings_from_args(args):
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
     for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s",
-                 "settle_tolerance", "max_dwell_s", "peak_resolution_hz", "f_start",
+                 "settle_tolerance", "max_dwell_s", "peak_resolution_hz", "levels", "level_kind", "f_start",
                  "f_end", "sweep_duration_s", "tail_s", "output_interval_s", "estimator", "n_segments",
                  "jobs"):
         v = getattr(args, name, None)
@@ -127,7 +133,7 @@ def run(args) -> int:
             print(c.name())
         return 0
     from harness.figures import paper_figures
-    from harness.results import assemble, summary_table, write_all
+    from harness.results import assemble, write_all
     from harness.sweep import run_sweep
 
     out = Path(args.out)
@@ -138,7 +144,7 @@ def run(args) -> int:
     ds = assemble(results, settings)
     paths = write_all(ds, out)
     figs = paper_figures(ds, out / "figures")
-    print(summary_table(ds))
+    print(paths["table"].read_text())
     print(f"\nwrote {paths['table']}, {paths['netcdf']}, {paths['csv']}, {len(paths['uff58'])} UFF58 "
           f"files and {len(figs)} figures in {out / 'figures'} ({time.perf_counter() - t0:.0f} s)",
           file=sys.stderr)
