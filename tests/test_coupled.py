@@ -96,3 +96,35 @@ def test_non_finite_input_refused_without_change(sim0, row, col, value):
 def test_bad_step_size(sim0):
     with pytest.raises(StepRefused, match="step size"):
         sim0.step(0.0, np.zeros((3, 6)))
+
+
+def test_leg_response_equals_the_linear_model(design):
+    """The simulator's bellows strokes and largest hinge bending under a steady 30 Hz X sine
+    (zeta = 0.05 to settle) equal the linear model's, leg_transmissibility x amplitude (1 %)."""
+    import dataclasses
+
+    from mgsp_core.structure.linear import leg_transmissibility
+    from mgsp_core.structure.modal import reduced_model
+
+    damped = dataclasses.replace(design, structure=dataclasses.replace(design.structure, damping_ratio=0.05))
+    rm = reduced_model(damped)
+    sim = CoupledSimulator(damped, rm)
+    f, h, amp = 30.0, 1e-4, 1e-4
+    t, x, v, a = tapered_sine(f, amp, 1.2, h, t_ramp=0.2)
+    inp = np.zeros((3, 6))
+    strokes, hinge = np.empty((x.size - 1, 6)), np.empty(x.size - 1)
+    for k in range(x.size - 1):
+        inp[:, 0] = x[k], v[k], a[k]
+        sim.step(h, inp)
+        strokes[k], hinge[k] = sim.leg_response()
+    window = (t[1:] > 0.6) & (t[1:] < 1.0)
+    stroke_ref, hinge_ref = leg_transmissibility(rm, [f])
+    for leg in range(6):
+        got, _ = fit(t[1:][window], strokes[window, leg], f)
+        assert got == pytest.approx(amp * abs(stroke_ref[leg, 0, 0]), rel=1e-2), f"stroke of leg {leg}"
+    # the largest hinge rotation's peak over a cycle, against the largest of the linear amplitudes
+    # (each hinge's rotation vector is elliptical: its peak is at least its largest component's)
+    peak = hinge[window].max()
+    components = amp * np.abs(hinge_ref[:, :, 0, 0])
+    assert components.max() <= peak * (1 + 1e-2)
+    assert peak <= np.sqrt((components**2).sum(axis=1)).max() * (1 + 1e-2)

@@ -183,3 +183,48 @@ def test_velocity_and_acceleration_outputs(reduced):
         np.testing.assert_allclose(transmissibility(reduced, f, name), expect, rtol=0,
                                    atol=1e-9 * np.abs(expect).max(), err_msg=name)
     assert base_motion_system(reduced).ninputs == 18
+
+
+# ---------------------------------------------------------------- what the legs endure
+
+def test_static_base_motion_strains_no_leg(reduced):
+    """A static rigid base motion moves the structure rigidly: no bellows stroke, no hinge
+    bending (to round-off against the response to a unit modal coordinate)."""
+    assert np.abs(reduced.stroke_rigid).max() < 1e-9 * np.abs(reduced.stroke_modal).max()
+    assert np.abs(reduced.hinge_rigid).max() < 1e-9 * np.abs(reduced.hinge_modal).max()
+
+
+def test_bellows_carry_the_sag(design):
+    """Under gravity, with light legs and soft hinges and bellows bending (ideal joints), the
+    bellows' axial forces, k x stroke along each leg, carry the suspended body's weight
+    (0.5 %), the same in each group's three legs (three-fold symmetry). (With the design's
+    flexures, their bending carries about 2.6 % of it.)"""
+    from mgsp_core.structure.fem import leg_maps
+
+    soft = light_legs(design, hinge_diameter_m=0.4e-3)
+    design = dataclasses.replace(soft, leg=dataclasses.replace(soft.leg, bellows=dataclasses.replace(
+        soft.leg.bellows, bending_stiffness_nm_per_rad=1e-4, torsional_stiffness_nm_per_rad=1e-4)))
+    fe = build_fe_model(design)
+    kss, _, _, _ = fe.blocks(fe.k)
+    x = np.linalg.solve(kss, fe.gravity_load(G))
+    maps = leg_maps(fe)
+    stroke = maps.stroke_s @ x
+    k = np.array([design.geometry.groups[i // 3].axial_stiffness_n_per_m for i in range(6)])
+    carried = float(np.sum(k * stroke * fe.leg_axes[:, 2]))
+    assert carried == pytest.approx(-suspended_body(design).mass_kg * G, rel=5e-3)
+    for g in (slice(0, 3), slice(3, 6)):
+        np.testing.assert_allclose(stroke[g], stroke[g][0], rtol=1e-6)
+    assert np.all(stroke < 0), "the bellows are compressed"
+
+
+def test_leg_response_at_low_and_resonant_frequency(reduced):
+    """Per unit base displacement the bellows' stroke vanishes towards 0 Hz (rigid following)
+    like the payload's relative motion, w^2 / Omega^2, and peaks at the suspension modes."""
+    from mgsp_core.structure.linear import leg_transmissibility
+
+    f = np.array([0.01, 0.02, 30.43])
+    stroke, hinge = leg_transmissibility(reduced, f)
+    z = np.abs(stroke[:, 2, :])
+    assert z[:, 1] / z[:, 0] == pytest.approx(np.full(6, 4.0), rel=1e-3)
+    assert z[:, 2].min() > 1e3 * z[:, 1].max()
+    assert np.abs(hinge[..., 2, 2]).max() > 0

@@ -233,6 +233,15 @@ class CoupledSimulator:
         platform's centre, from static equilibrium (its weight excluded)."""
         return self.out[18:24]
 
+    def leg_response(self) -> tuple[np.ndarray, float]:
+        """The bellows' elongations (6,) [m] and the largest bending rotation across a flexural
+        hinge [rad], both from equilibrium (the sag under gravity excluded), now."""
+        dq = self.q - self.q_eq
+        xb = self.base[0]
+        stroke = self.rm.stroke_modal @ dq + self.rm.stroke_rigid @ xb
+        hinge = self.rm.hinge_modal @ dq + self.rm.hinge_rigid @ xb
+        return stroke, float(np.sqrt((hinge * hinge).sum(axis=1)).max())
+
     def structure_energy(self) -> float:
         """Kinetic (absolute) plus strain energy of the structure [J]."""
         return float(ck._structure_energy(self._model, self.q, self.qd, self.base[1]))

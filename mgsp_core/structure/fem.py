@@ -18,7 +18,7 @@ import numpy as np
 from mgsp_core.config import Design
 from mgsp_core.structure.geometry import joint_points, leg_vectors, point_map, suspended_body
 
-__all__ = ["Section", "FEModel", "beam_element", "leg_sections", "build_fe_model"]
+__all__ = ["Section", "FEModel", "LegMaps", "beam_element", "leg_sections", "build_fe_model", "leg_maps"]
 
 
 @dataclass(frozen=True)
@@ -101,6 +101,11 @@ class FEModel:
     n_s: int
     ref_m: np.ndarray
     node_xyz_m: np.ndarray  # (n_nodes, 3), interior leg nodes in DOF order
+    #: (6, 4) per leg, the first DOF of the interior nodes at: the base hinge's top end, the
+    #: bellows' bottom and top ends, the top hinge's bottom end
+    leg_nodes: np.ndarray
+    #: (6, 3) unit leg axes, base to top
+    leg_axes: np.ndarray
 
     @property
     def s(self) -> slice:
@@ -148,7 +153,12 @@ def build_fe_model(design: Design) -> FEModel:
     M[:6, :6] = suspended_body(design).mass_matrix(ref)
     top_dofs, base_dofs = np.arange(6), np.arange(n_s, n)
     nodes = []
+    eh, ec, eb = (design.structure.elements_per_hinge, design.structure.elements_per_connector,
+                  design.structure.elements_per_bellows)
+    leg_nodes = np.zeros((6, 4), dtype=int)
     for i, secs in enumerate(legs):
+        first = 6 + 6 * len(nodes)  # node k of the leg ends its element k
+        leg_nodes[i] = [first + 6 * k for k in (eh - 1, eh + ec - 1, eh + ec + eb - 1, len(secs) - 1 - eh)]
         t = np.kron(np.eye(4), _rotation(axes[i]))
         prev = (base_dofs, _slave(base[i]))
         x = 0.0
@@ -166,4 +176,37 @@ def build_fe_model(design: Design) -> FEModel:
             K[np.ix_(idx, idx)] += g.T @ ke @ g
             M[np.ix_(idx, idx)] += g.T @ me @ g
             prev = cur
-    return FEModel(0.5 * (M + M.T), 0.5 * (K + K.T), n_s, ref, np.array(nodes))
+    return FEModel(0.5 * (M + M.T), 0.5 * (K + K.T), n_s, ref, np.array(nodes), leg_nodes,
+                   np.asarray(axes, dtype=float))
+
+
+@dataclass(frozen=True)
+class LegMaps:
+    """Linear maps from the structure's DOFs (x_s, n_s) and the base's (x_b, 6) to what the
+    legs endure: ``stroke = stroke_s x_s`` (6,) the bellows' elongations [m] (their ends are
+    interior nodes),
+    ``hinge = hinge_s x_s + hinge_b x_b`` (12, 3) the bending rotation across each flexural
+    hinge (its two ends' rotation difference less its twist about the leg axis) [rad],
+    hinges ordered leg by leg, base hinge then top hinge."""
+
+    stroke_s: np.ndarray  # (6, n_s)
+    hinge_s: np.ndarray  # (12, 3, n_s)
+    hinge_b: np.ndarray  # (12, 3, 6)
+
+
+def leg_maps(fe: FEModel) -> LegMaps:
+    """The :class:`LegMaps` of an FE model (the top hinge's top end is the top body, DOFs 0-5;
+    the base hinge's base end is the base node)."""
+    n_s = fe.n_s
+    stroke_s = np.zeros((6, n_s))
+    hinge_s, hinge_b = np.zeros((12, 3, n_s)), np.zeros((12, 3, 6))
+    for i, (base_end, bel_lo, bel_hi, top_start) in enumerate(fe.leg_nodes):
+        e = fe.leg_axes[i]
+        bend = np.eye(3) - np.outer(e, e)
+        stroke_s[i, bel_hi:bel_hi + 3] += e
+        stroke_s[i, bel_lo:bel_lo + 3] -= e
+        hinge_s[2 * i, :, base_end + 3:base_end + 6] += bend
+        hinge_b[2 * i, :, 3:6] -= bend
+        hinge_s[2 * i + 1, :, 3:6] += bend
+        hinge_s[2 * i + 1, :, top_start + 3:top_start + 6] -= bend
+    return LegMaps(stroke_s, hinge_s, hinge_b)

@@ -22,7 +22,7 @@ import numpy as np
 from mgsp_core.interface import AXES
 from mgsp_core.structure.modal import ReducedModel
 
-__all__ = ["modal_transmissibility", "displacement_system", "base_motion_system",
+__all__ = ["modal_transmissibility", "leg_transmissibility", "displacement_system", "base_motion_system",
            "frequency_response", "transmissibility"]
 
 
@@ -33,6 +33,18 @@ def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
     om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
     g = w**2 / (om**2 - w**2 + 2j * z * om * w)  # (n, n_f)
     return rm.rigid_top[:, :, None] + np.einsum("im,mf,mj->ijf", rm.phi_top, g, rm.participation)
+
+
+def leg_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the legs endure per unit base displacement, by the same modal sum: the bellows'
+    elongations (6, 6, n_f) [m per m or rad] and the bending rotation across each flexural
+    hinge (12, 3, 6, n_f) [rad per m or rad] (see :class:`ReducedModel`)."""
+    w = 2.0 * math.pi * np.asarray(f_hz, float)
+    om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
+    g = w**2 / (om**2 - w**2 + 2j * z * om * w)  # (n, n_f)
+    stroke = rm.stroke_rigid[:, :, None] + np.einsum("im,mf,mj->ijf", rm.stroke_modal, g, rm.participation)
+    hinge = rm.hinge_rigid[..., None] + np.einsum("ham,mf,mj->hajf", rm.hinge_modal, g, rm.participation)
+    return stroke, hinge
 
 
 def displacement_system(rm: ReducedModel) -> control.StateSpace:

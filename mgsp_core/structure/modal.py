@@ -23,7 +23,7 @@ from scipy.linalg import eigh
 from threadpoolctl import threadpool_limits
 
 from mgsp_core.config import Design
-from mgsp_core.structure.fem import FEModel, build_fe_model
+from mgsp_core.structure.fem import FEModel, build_fe_model, leg_maps
 from mgsp_core.structure.geometry import point_map
 
 __all__ = ["ReducedModel", "reduce", "reduced_model"]
@@ -46,6 +46,10 @@ class ReducedModel:
     ref_m : (3,) the payload CM, reference point of the top body's DOFs [m]
     platform_centre_m : (3,) the top platform's centre (mid-plane) [m]
     all_frequencies_hz : (n_s,) every fixed-base natural frequency of the FE model [Hz]
+    stroke_modal, stroke_rigid : (6, n), (6, 6) the bellows' elongations [m] per unit modal
+        coordinate and per unit static base motion (:class:`~mgsp_core.structure.fem.LegMaps`)
+    hinge_modal, hinge_rigid : (12, 3, n), (12, 3, 6) the bending rotation across each
+        flexural hinge [rad], likewise (leg by leg, base hinge then top hinge)
     """
 
     omega_rad_s: np.ndarray
@@ -57,6 +61,10 @@ class ReducedModel:
     ref_m: np.ndarray
     platform_centre_m: np.ndarray
     all_frequencies_hz: np.ndarray
+    stroke_modal: np.ndarray
+    stroke_rigid: np.ndarray
+    hinge_modal: np.ndarray
+    hinge_rigid: np.ndarray
 
     @property
     def n_modes(self) -> int:
@@ -98,6 +106,7 @@ def _reduce(fe: FEModel, damping_ratio: float, cutoff_hz: float, platform_centre
     n = max(6, int(np.searchsorted(freqs, cutoff_hz, side="right")))
     phi = phi[:, :n]
     inertial = mss @ r + msb
+    legs = leg_maps(fe)
     return ReducedModel(
         omega_rad_s=np.sqrt(w2[:n]),
         damping_ratio=np.full(n, damping_ratio),
@@ -108,6 +117,10 @@ def _reduce(fe: FEModel, damping_ratio: float, cutoff_hz: float, platform_centre
         ref_m=fe.ref_m.copy(),
         platform_centre_m=np.asarray(platform_centre_m, float).copy(),
         all_frequencies_hz=freqs,
+        stroke_modal=legs.stroke_s @ phi,
+        stroke_rigid=legs.stroke_s @ r,
+        hinge_modal=legs.hinge_s @ phi,
+        hinge_rigid=legs.hinge_s @ r + legs.hinge_b,
     )
 
 
