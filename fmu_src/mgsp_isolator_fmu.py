@@ -58,6 +58,7 @@ from mgsp_core.config import default_design  # noqa: E402
 from mgsp_core.interface import (  # noqa: E402
     BASE_INPUTS,
     CONFIG_FILE,
+    LEG_OUTPUTS,
     PARAMETERS,
     PAYLOAD_OUTPUTS,
     REACTION_OUTPUTS,
@@ -101,6 +102,11 @@ class MGSP(Fmi2Slave):
                                     getter=lambda: self._sim.particle_dissipation() if self._sim else 0.0))
         self.register_variable(Real("particle_kinetic_energy", causality=Fmi2Causality.output,
                                     getter=lambda: self._sim.particle_kinetic_energy() if self._sim else 0.0))
+        self._legs = np.zeros(len(LEG_OUTPUTS))
+        for k, n in enumerate(LEG_OUTPUTS):
+            self.register_variable(Real(n, causality=Fmi2Causality.output,
+                                        variability=Fmi2Variability.continuous,
+                                        getter=lambda k=k: float(self._legs[k])))
         self.register_variable(Integer("contact_count", causality=Fmi2Causality.output,
                                        variability=Fmi2Variability.discrete,
                                        getter=lambda: self._sim.contact_count() if self._sim else 0))
@@ -134,6 +140,7 @@ class MGSP(Fmi2Slave):
         try:
             self._inp.flat[:] = self._read_inputs(self)
             self._out[:] = self._sim.step(step_size, self._inp)
+            self._legs[:6], self._legs[6] = self._sim.leg_response()
         except self._input_error as exc:
             self.log(f"step at t = {current_time:.9g} s refused: {exc}", Fmi2Status.discard)
             return False
@@ -160,6 +167,7 @@ class MGSP(Fmi2Slave):
                 self._sim = CoupledSimulator(self._design())
             self._sim.set_state(sim_state)
             self._out[:] = self._sim.out
+            self._legs[:6], self._legs[6] = self._sim.leg_response()
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:

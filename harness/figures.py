@@ -50,6 +50,8 @@ class FigureData:
         The paper's figure number.
     settled : dict of float -> ndarray of bool, shape (n_f,)
         Per fill, whether each step settled (a stepped sine; empty for a swept sine).
+    beyond : set of float
+        Fills whose case leaves the operating envelope (drawn dashed).
     """
 
     input: str
@@ -59,6 +61,7 @@ class FigureData:
     title: str
     figure: int
     settled: dict
+    beyond: frozenset = frozenset()
 
 
 def figure_data(ds, input_axis: str, output_axis: str, grid_point: dict | None = None) -> FigureData:
@@ -71,9 +74,13 @@ def figure_data(ds, input_axis: str, output_axis: str, grid_point: dict | None =
     if "step_settled" in ds:
         ok = ds["step_settled"].sel(input=input_axis, **grid)
         settled = {float(f): ok.sel(fill=f).values.astype(bool) for f in ds["fill"].values}
+    beyond = frozenset()
+    if "within_envelope" in ds:
+        inside = ds["within_envelope"].sel(input=input_axis, **grid)
+        beyond = frozenset(float(f) for f in ds["fill"].values if not bool(inside.sel(fill=f)))
     fig = PAPER_FIGURE.get((input_axis, output_axis), 0)
     title = f"|{LABEL[output_axis]}/{LABEL[input_axis]}|: base {LABEL[input_axis]} input, payload CM {LABEL[output_axis]}"
-    return FigureData(input_axis, output_axis, ds["frequency"].values, mags, title, fig, settled)
+    return FigureData(input_axis, output_axis, ds["frequency"].values, mags, title, fig, settled, beyond)
 
 
 def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_label: str = "no particles") -> Path:
@@ -84,8 +91,10 @@ def plot_pair(data: FigureData, path: str | Path, note: str = "", zero_fill_labe
     for fill, mag in data.magnitude.items():
         has = np.isfinite(mag)  # nan: no step of this case there (refined peaks)
         marker = "o" if has.sum() <= 100 else None  # stepped sines: show the steps
+        label = zero_fill_label if fill == 0 else f"{100 * fill:g} % fill"
+        out = fill in data.beyond
         (line,) = ax.semilogy(data.frequency[has], mag[has], lw=1.1, marker=marker, ms=3,
-                              label=zero_fill_label if fill == 0 else f"{100 * fill:g} % fill")
+                              ls="--" if out else "-", label=label + (" (beyond the envelope)" if out else ""))
         bad = has & ~data.settled[fill] if fill in data.settled else np.zeros(mag.size, dtype=bool)
         if bad.any() and fill > 0:
             ax.semilogy(data.frequency[bad], mag[bad], ls="none", marker="o", ms=5, mfc="white",

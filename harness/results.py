@@ -51,6 +51,10 @@ UFF58_ONE_POINT_NOTE = ("UFF58: not written, the frequency axis has one point (p
                         "one-point abscissa); the NetCDF and CSV files hold the result.")
 
 
+#: units of the per-case results, by their names' last part
+_UNITS = {"j": "J", "s": "s", "m": "m", "rad": "rad", "strain": "1"}
+
+
 def assemble(results: dict, settings: SweepSettings):
     """One Dataset from ``{Case: result}`` (every case of the settings' grid).
 
@@ -75,7 +79,9 @@ def assemble(results: dict, settings: SweepSettings):
     H = np.full(shape_case + [len(AXES), freq.size], np.nan + 0j)
     coh = np.full(H.shape, np.nan)
     per_case = {k: np.full(shape_case, np.nan) for k in
-                ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s")}
+                ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s",
+                 "max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad")}
+    within = np.ones(shape_case, dtype=bool)
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
                 (("step_uncertainty", "step_drift", "step_dwell_s") if stepped else ())}
     settled = np.zeros(shape_case + [freq.size], dtype=bool)
@@ -89,7 +95,8 @@ def assemble(results: dict, settings: SweepSettings):
         H[idx][:, at] = r["H"]  # H[idx] is a view
         coh[idx][:, at] = r["coherence"]
         for k in per_case:
-            per_case[k][idx] = r[k]
+            per_case[k][idx] = r.get(k, np.nan)
+        within[idx] = r.get("within_envelope", True)
         for k in per_step:
             per_step[k][idx + (at,)] = r[k]
         if stepped:
@@ -107,7 +114,10 @@ def assemble(results: dict, settings: SweepSettings):
         {"H": (dims, H, {"long_name": "transmissibility, payload CM displacement / base displacement",
                          "units": "m/m, rad/rad (m/rad or rad/m across kinds)"}),
          "coherence": (dims, coh, {"long_name": "ordinary coherence", "units": "1"}),
-         **{k: (dims_case, v, {"units": "J" if k.endswith("_j") else "s"}) for k, v in per_case.items()},
+         **{k: (dims_case, v, {"units": _UNITS[k.rsplit("_", 1)[-1]]}) for k, v in per_case.items()},
+         "within_envelope": (dims_case, within, {
+             "long_name": "the largest bellows stroke and flexure strain of the run stay within the design's "
+                          "limits (leg.bellows.stroke_limit_m, leg.hinge.yield_strain)"}),
          "exact": (dims_case, exact, {"long_name": "computed exactly from the linear model (no particles, "
                                                    "steady state: python-control), not simulated"})},
         coords=coords)
@@ -261,20 +271,23 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
     sel = {g: (grid_point or {}).get(g, ds[g].values[0]) for g in peak.dims
            if g not in ("fill", "input", "output")}
     peak, f_peak, settled = peak.sel(sel), f_peak.sel(sel), peak_settled(ds).sel(sel)
+    inside = ds["within_envelope"].sel(sel) if "within_envelope" in ds else None
     fills = [float(f) for f in ds["fill"].values]
     head = ["pair (fig.)"] + [f"{100 * f:g} %" for f in fills] + [
         "ours 25→93 %", "paper 25 %", "paper 93 %", "paper 25→93 %"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     inputs = set(ds["input"].values)
-    unsettled = False
+    unsettled = outside = False
     for i, o in PAPER_PAIRS:
         if i not in inputs:
             continue
         vals = [float(peak.sel(input=i, output=o, fill=f)) for f in fills]
         fr = [float(f_peak.sel(input=i, output=o, fill=f)) for f in fills]
         ok = [bool(settled.sel(input=i, output=o, fill=f)) for f in fills]
-        cells = [f"{_fmt(v)} @ {x:.0f} Hz" + ("" if good or f == 0.0 else "‡")
-                 for v, x, good, f in zip(vals, fr, ok, fills)]
+        out = [inside is not None and not bool(inside.sel(input=i, fill=f)) for f in fills]
+        cells = [f"{_fmt(v)} @ {x:.0f} Hz" + ("" if good or f == 0.0 else "‡") + ("§" if beyond else "")
+                 for v, x, good, f, beyond in zip(vals, fr, ok, fills, out)]
+        outside |= any(out)
         unsettled |= not all(good for good, f in zip(ok, fills) if f > 0.0)
         ours = "n/a"
         if 0.25 in fills and 0.93 in fills:
@@ -290,6 +303,11 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
     if unsettled:
         rows.append("‡ the step of this peak did not settle within the longest dwell: the value is "
                     "the last estimate, not a steady state (`step_drift` says how far it still moved).")
+    if outside:
+        rows.append("§ beyond the operating envelope: in this case a bellows stroke or a flexure's "
+                    "bending strain exceeds the design's limit (`max_stroke_m`, `max_flexure_strain`, "
+                    "`within_envelope` in transmissibility.nc): a valid result of the linear-elastic "
+                    "model, not an elastic state of the real isolator; lower the level.")
     if "step_settled" in ds:
         steps, has = ds["step_settled"].sel(sel), _measured(ds).sel(sel)
         for f in fills:

@@ -29,12 +29,16 @@ from pathlib import Path
 import numpy as np
 
 from harness.presets import SweepSettings
-from mgsp_core.interface import AXES
+from mgsp_core.interface import AXES, LEG_OUTPUTS
 
 __all__ = ["Case", "cases", "case_path", "load_case", "run_case", "run_sweep"]
 
 #: FMU outputs recorded for every case
-RECORDED = [f"payload_{a}" for a in AXES] + ["particle_dissipated_energy", "particle_kinetic_energy"]
+RECORDED = ([f"payload_{a}" for a in AXES] + ["particle_dissipated_energy", "particle_kinetic_energy"]
+            + list(LEG_OUTPUTS))
+#: per-case results of the operating envelope (see run_case)
+ENVELOPE = ("max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad",
+            "within_envelope")
 
 
 @dataclass(frozen=True)
@@ -142,7 +146,13 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         [-] (nan for a stepped sine); ``dissipated_energy_j``,
         ``max_kinetic_energy_j`` [J]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
-        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s].
+        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; the operating
+        envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
+        a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
+        [rad] over the run (simulated: from the FMU's outputs at every sample, transients
+        included; exact: the steady-state amplitudes at the steps), and whether the stroke
+        and the strain stay within the design's limits (``leg.bellows.stroke_limit_m``,
+        ``leg.hinge.yield_strain``).
     """
     t0 = time.perf_counter()
     if is_exact(case, settings):
@@ -152,6 +162,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         m = run(case, settings, _master(cache_dir, fmu_path), progress)
     return {
         "frequency": m.frequency, "H": m.H, "coherence": m.coherence,
+        **_envelope(m.envelope, case, settings),
         "dissipated_energy_j": float(m.outputs["particle_dissipated_energy"][-1]),
         "max_kinetic_energy_j": float(np.max(m.outputs["particle_kinetic_energy"])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
@@ -176,6 +187,8 @@ class _Measured:
         The stepped sine's ``step_*`` results (empty for a swept sine).
     exact : bool
         Computed from the linear model rather than simulated (:func:`is_exact`).
+    envelope : dict of str -> float
+        ``max_stroke_m``, ``max_flexure_rotation_rad``, ``max_payload_rotation_rad``.
     """
 
     frequency: np.ndarray
@@ -183,10 +196,29 @@ class _Measured:
     coherence: np.ndarray
     outputs: dict
     simulated_s: float
+    envelope: dict
     nperseg: int = 0
     nfft: int = 0
     per_step: dict = field(default_factory=dict)
     exact: bool = False
+
+
+def _recorded_envelope(outputs: dict) -> dict:
+    """The largest bellows stroke, hinge bending and payload rotation over a record."""
+    return {"max_stroke_m": float(max(np.abs(outputs[n]).max() for n in LEG_OUTPUTS[:6])),
+            "max_flexure_rotation_rad": float(np.max(outputs["flexure_rotation_max"])),
+            "max_payload_rotation_rad": float(max(np.abs(outputs[f"payload_{a}"]).max() for a in AXES[3:]))}
+
+
+def _envelope(measured: dict, case: Case, s: SweepSettings) -> dict:
+    """The case's envelope results (:data:`ENVELOPE`) against its design's limits."""
+    from harness.presets import fmu_design
+
+    leg = fmu_design(case.parameters(s)).leg
+    strain = leg.hinge.bending_strain(measured["max_flexure_rotation_rad"])
+    return {**measured, "max_flexure_strain": strain,
+            "within_envelope": bool(measured["max_stroke_m"] <= leg.bellows.stroke_limit_m
+                                    and strain <= leg.hinge.yield_strain)}
 
 
 def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
@@ -210,7 +242,7 @@ def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured
     est = transmissibility(ex.displacement[:n], y, h, settings=s.frf_settings(n))
     band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
     return _Measured(est.frequency[band], est.H[:, band], est.coherence[:, band], outputs,
-                     float(rec.time[n - 1]), est.settings.nperseg, est.settings.nfft)
+                     float(rec.time[n - 1]), _recorded_envelope(outputs), est.settings.nperseg, est.settings.nfft)
 
 
 def _base_amplitude(case: Case, s: SweepSettings) -> tuple:
@@ -259,7 +291,8 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
     est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices)
     coherence = np.full(est.H.shape, np.nan)  # not defined for a fitted fundamental
-    return _Measured(est.frequency, est.H, coherence, outputs, float(ex.time[-1]), per_step={
+    return _Measured(est.frequency, est.H, coherence, outputs, float(ex.time[-1]), _recorded_envelope(outputs),
+                     per_step={
         "step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
         "step_settled": steps.settled, "step_dwell_s": steps.dwell_s})
 
@@ -270,19 +303,29 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
     With a peak refinement, the steps it adds on the exact response at EXACT_RESOLUTION_HZ."""
     from harness.presets import EXACT_RESOLUTION_HZ, fmu_design
     from harness.stepped import refined_frequencies
-    from mgsp_core.structure.linear import transmissibility
+    from mgsp_core.structure.linear import leg_transmissibility, transmissibility
     from mgsp_core.structure.modal import reduced_model
 
-    rm = reduced_model(fmu_design(case.parameters(s)))
+    design = fmu_design(case.parameters(s))
+    rm = reduced_model(design)
     axis = AXES.index(case.input)
     refine = s.refinement(0, EXACT_RESOLUTION_HZ)
     f = np.asarray(s.frequencies_hz, dtype=float) if refine is None else refined_frequencies(
         s.frequencies_hz, lambda x: abs(transmissibility(rm, [x])[axis, axis, 0]), refine)
     H = transmissibility(rm, f)[:, axis, :]
+    # the envelope: steady amplitudes at the steps (a hinge's rotation at most the norm of its
+    # components' amplitudes)
+    amplitude, kind = s.base_amplitude(case.input, case.level, design.top_platform.radius_m)
+    base = amplitude / (2 * np.pi * f) ** 2 if kind == "acceleration" else np.full(f.size, amplitude)
+    stroke, hinge = leg_transmissibility(rm, f)
+    envelope = {"max_stroke_m": float((np.abs(stroke[:, axis]) * base).max()),
+                "max_flexure_rotation_rad": float((np.sqrt((np.abs(hinge[:, :, axis]) ** 2).sum(axis=1))
+                                                   * base).max()),
+                "max_payload_rotation_rad": float((np.abs(H[3:]) * base).max())}
     zero = np.zeros(1)
     n = f.size
     return _Measured(f, H, np.full(H.shape, np.nan),
-                     {"particle_dissipated_energy": zero, "particle_kinetic_energy": zero}, 0.0,
+                     {"particle_dissipated_energy": zero, "particle_kinetic_energy": zero}, 0.0, envelope,
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
                                "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n)},
                      exact=True)
@@ -329,6 +372,9 @@ def load_case(path: Path) -> dict:
     for k in ("nperseg", "nfft", "host"):
         out[k] = int(out[k])
     out["exact"] = bool(out.get("exact", False))
+    for k in ENVELOPE[:-1]:  # nan: stored before the envelope was recorded
+        out[k] = float(out.get(k, np.nan))
+    out["within_envelope"] = bool(out.get("within_envelope", True))
     return out
 
 

@@ -163,6 +163,14 @@ class Hinge:
     youngs_modulus_pa: float = 114e9
     shear_modulus_pa: float = 44e9
     density_kg_m3: float = 4430.0
+    #: bending strain at which the neck yields [-]: Ti-6Al-4V (ASTM B348 grade 5) minimum
+    #: yield strength 828 MPa over 114 GPa
+    yield_strain: float = 828e6 / 114e9
+
+    def bending_strain(self, rotation_rad):
+        """Surface strain [-] of the neck bent by `rotation_rad` [rad] end to end, at uniform
+        curvature: rotation x diameter / (2 length)."""
+        return rotation_rad * self.diameter_m / (2.0 * self.length_m)
 
     def __post_init__(self):
         _check_all_positive(self, "leg.hinge")
@@ -183,6 +191,9 @@ class Bellows:
     #: torsional stiffness end to end [N m/rad]
     torsional_stiffness_nm_per_rad: float = 500.0
     mass_kg: float = 0.030
+    #: largest axial stroke either way [m] (assumed, an edge-welded bellows of this size; set
+    #: it from the bellows' datasheet)
+    stroke_limit_m: float = 0.005
 
     def __post_init__(self):
         _check_all_positive(self, "leg.bellows")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from mgsp_core.config import Design, default_design, load_design
 from mgsp_core.validation import InputError
 
-__all__ = ["AXES", "BASE_INPUTS", "PAYLOAD_OUTPUTS", "REACTION_OUTPUTS", "Parameter", "PARAMETERS",
+__all__ = ["AXES", "BASE_INPUTS", "PAYLOAD_OUTPUTS", "REACTION_OUTPUTS", "LEG_OUTPUTS", "Parameter", "PARAMETERS",
            "CONFIG_FILE", "unit_of", "design_from_parameters"]
 
 #: names of the six DOFs, in order: translations [m] then small rotations [rad]
@@ -27,6 +27,9 @@ BASE_INPUTS = tuple(tuple(f"base_{k}{a}" for a in AXES) for k in ("", "v", "a"))
 PAYLOAD_OUTPUTS = tuple(f"payload_{k}{a}" for k in ("", "v", "a") for a in AXES)
 #: FMU outputs: force and moment the isolator exerts on the base (6 names)
 REACTION_OUTPUTS = ("base_fx", "base_fy", "base_fz", "base_mx", "base_my", "base_mz")
+#: FMU outputs: what the legs endure, from equilibrium: the six bellows' elongations and the
+#: largest bending rotation across a flexural hinge (7 names)
+LEG_OUTPUTS = tuple(f"leg_stroke_{i}" for i in range(1, 7)) + ("flexure_rotation_max",)
 #: the FMU parameter that names a design TOML file (empty: the built-in design)
 CONFIG_FILE = "config_file"
 
@@ -60,7 +63,8 @@ PARAMETERS = {p.name: p for p in (
 
 #: units of the outputs that are not motions
 _OTHER_UNITS = {"base_fx": "N", "base_fy": "N", "base_fz": "N", "base_mx": "N.m", "base_my": "N.m",
-                "base_mz": "N.m", "particle_dissipated_energy": "J", "particle_kinetic_energy": "J"}
+                "base_mz": "N.m", "particle_dissipated_energy": "J", "particle_kinetic_energy": "J",
+                **dict.fromkeys(LEG_OUTPUTS[:6], "m"), "flexure_rotation_max": "rad"}
 
 
 def unit_of(name: str) -> str:

@@ -21,7 +21,8 @@ from mgsp_core.validation import InputError
     ("base_x", "m"), ("base_vrx", "rad/s"), ("base_az", "m/s2"), ("base_arz", "rad/s2"),
     ("payload_ry", "rad"), ("payload_vy", "m/s"), ("base_fx", "N"), ("base_mz", "N.m"),
     ("particle_dissipated_energy", "J"), ("fill_fraction", "1"), ("particle_youngs_modulus", "Pa"),
-    ("particle_density", "kg/m3"), ("dem_time_step", "s"),
+    ("particle_density", "kg/m3"), ("dem_time_step", "s"), ("leg_stroke_3", "m"),
+    ("flexure_rotation_max", "rad"),
 ])
 def test_units_of_variables(name, unit):
     assert unit_of(name) == unit

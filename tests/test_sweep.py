@@ -402,7 +402,8 @@ def test_half_power_damping_of_a_single_mode():
 @pytest.mark.fmu
 def test_acceleration_level_drives_the_fmu(cache):
     """A case at an acceleration level of 0.2 g (Z, zero fill, simulated through the FMU):
-    the payload's steady amplitude is |H| times the base displacement 0.2 g / (2 pi f)^2."""
+    the payload's steady amplitude is |H| times the base displacement 0.2 g / (2 pi f)^2, and
+    the FMU's bellows strokes are the linear model's at that base motion."""
     from harness.master import FmuMaster, ensure_fmu
     from harness.sweep import Case, _run_stepped
 
@@ -413,8 +414,46 @@ def test_acceleration_level_drives_the_fmu(cache):
                       parameters={"structural_damping_ratio": 0.05}, jobs=1).validated()
     with FmuMaster(ensure_fmu(cache)) as master:
         m = _run_stepped(Case("z", 0.0, level=0.2), s, master)
-    z = m.outputs["payload_z"]
-    last = z[-int(round(1 / f / s.output_interval_s)):]  # the last cycle
-    amplitude = 0.5 * (last.max() - last.min())
+    cycle = int(round(1 / f / s.output_interval_s))
+
+    def steady(name):  # amplitude over the last cycle
+        last = m.outputs[name][-cycle:]
+        return 0.5 * (last.max() - last.min())
+
     base = 0.2 * 9.80665 / (2 * np.pi * f) ** 2
-    assert amplitude == pytest.approx(abs(m.H[2, 0]) * base, rel=1e-2)
+    assert steady("payload_z") == pytest.approx(abs(m.H[2, 0]) * base, rel=1e-2)
+    # the FMU's leg outputs: the bellows strokes of the linear model at this base motion
+    from harness.presets import fmu_design
+    from mgsp_core.structure.linear import leg_transmissibility
+    from mgsp_core.structure.modal import reduced_model
+
+    stroke, _ = leg_transmissibility(reduced_model(fmu_design(Case("z", 0.0).parameters(s))), [f])
+    for leg in range(6):
+        assert steady(f"leg_stroke_{leg + 1}") == pytest.approx(abs(stroke[leg, 2, 0]) * base, rel=1e-2)
+
+
+def test_envelope_marks_levels_beyond_the_limits(tmp_path):
+    """Exact Z cases at 1e-6 and 1e-3 m: the envelope grows in proportion to the level; at
+    1e-3 m the resonant bellows stroke (about 300 x the base's) passes the 5 mm limit, the case
+    is marked beyond the envelope in the Dataset, the summary (§) and the figures; at 1e-6 m it
+    is within. The flexure strain is the rotation x d / (2 L) of the design's hinge."""
+    from harness.figures import figure_data
+    from harness.results import write_all
+    from mgsp_core.config import default_design
+
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z",), excitation="stepped",
+                      frequencies_hz=(5.0, 25.0, 29.0, 31.0, 36.0), peak_resolution_hz=0.1,
+                      levels=(1e-6, 1e-3), jobs=1).validated()
+    ds = assemble(run_sweep(s, tmp_path / "sweep", cache_dir=tmp_path / "no-fmu", progress=False), s)
+    lo, hi = (ds.sel(level=v, fill=0.0, input="z") for v in (1e-6, 1e-3))
+    for k in ("max_stroke_m", "max_flexure_rotation_rad", "max_payload_rotation_rad"):
+        assert float(hi[k]) == pytest.approx(1e3 * float(lo[k]), rel=1e-9)
+    hinge = default_design().leg.hinge
+    assert float(hi["max_flexure_strain"]) == pytest.approx(
+        float(hi["max_flexure_rotation_rad"]) * hinge.diameter_m / (2 * hinge.length_m))
+    assert float(hi["max_stroke_m"]) > 0.005 and bool(lo["within_envelope"]) and not bool(hi["within_envelope"])
+    text = write_all(ds, tmp_path / "out")["table"].read_text()
+    high = text.split("## Level 0.001")[1].split("## The damper")[0]
+    assert "§" in high and "beyond the operating envelope" in high
+    assert "§" not in text.split("## Level 1e-06")[1].split("## Level 0.001")[0]
+    assert figure_data(ds, "z", "z", {"level": 1e-3}).beyond == {0.0}
