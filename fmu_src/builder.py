@@ -3,20 +3,39 @@
 pythonfmu packs the slave (``fmu_src/mgsp_isolator_fmu.py``) with the installed
 ``mgsp_core`` in the FMU's resources; the model description is then completed: units on
 every real variable and ``ModelStructure/InitialUnknowns`` (which pythonfmu leaves out), so
-that ``fmpy.validation.validate_fmu`` finds no problem.
+that ``fmpy.validation.validate_fmu`` finds no problem. Every FMU carries
+``resources/requirements.txt`` (the run-time packages at the build environment's versions,
+pythonfmu's ``deploy`` convention); a self-contained one also carries those packages, as
+installed for the building interpreter, in ``resources/site-packages/`` and the
+interpreter they were built for in ``resources/bundle.json`` (layout: ``docs/fmu.md``).
 """
 
 from __future__ import annotations
 
+import json
 import shutil
+import sys
+import sysconfig
 import tempfile
 import zipfile
-from pathlib import Path
+from importlib.metadata import distribution
+from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree as ET
 
 from mgsp_core.interface import unit_of
 
 SLAVE = Path(__file__).resolve().parent / "mgsp_isolator_fmu.py"
+
+#: distributions the FMU imports at run time, found by running it with particles in an
+#: environment without them: numpy; scipy (modal reduction and packing, at initialisation);
+#: numba and llvmlite (the kernels); threadpoolctl (modal reduction). Each one's import name
+#: is its distribution name. pythonfmu's Python side is in every pythonfmu FMU already
+#: (``resources/pythonfmu``, put there by pythonfmu's builder).
+RUNTIME = ("numpy", "scipy", "numba", "llvmlite", "threadpoolctl")
+
+#: parts of those distributions the FMU never imports: test suites, byte code and console
+#: scripts (outside site-packages)
+_NOT_BUNDLED = {"tests", "__pycache__", ".."}
 
 #: unit name -> its SI base-unit exponents, for the model description's UnitDefinitions
 _BASE_UNITS = {
@@ -55,8 +74,31 @@ def complete_model_description(xml: bytes) -> bytes:
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)
 
 
-def build(out_dir: Path) -> Path:
-    """Build MGSP.fmu into out_dir and return its path."""
+def requirements() -> str:
+    """The run-time requirements at the build environment's versions (requirements.txt)."""
+    pins = "".join(f"{name}=={distribution(name).version}\n" for name in RUNTIME)
+    return "# what MGSP.fmu imports at run time (pythonfmu deploy MGSP.fmu installs it)\n" + pins
+
+
+def interpreter() -> dict:
+    """The interpreter a self-contained FMU's compiled packages are for."""
+    return {"implementation": sys.implementation.name,
+            "python": f"{sys.version_info[0]}.{sys.version_info[1]}", "platform": sysconfig.get_platform()}
+
+
+def bundle_files():
+    """(path inside site-packages, installed file) of every bundled file of :data:`RUNTIME`."""
+    for name in RUNTIME:
+        dist = distribution(name)
+        for rel in dist.files:
+            rel = PurePosixPath(rel.as_posix())
+            if not _NOT_BUNDLED.intersection(rel.parts):
+                yield rel, Path(dist.locate_file(rel))
+
+
+def build(out_dir: Path, self_contained: bool = False) -> Path:
+    """Build MGSP.fmu into out_dir and return its path; `self_contained` bundles the
+    run-time packages of :data:`RUNTIME` for this interpreter and platform."""
     from pythonfmu.builder import FmuBuilder
 
     import mgsp_core
@@ -77,5 +119,11 @@ def build(out_dir: Path) -> Path:
                 if item.filename == "modelDescription.xml":
                     data = complete_model_description(data)
                 dst.writestr(item.filename, data)
+            dst.writestr("resources/requirements.txt", requirements())
+            if self_contained:
+                manifest = dict(interpreter(), packages={n: distribution(n).version for n in RUNTIME})
+                dst.writestr("resources/bundle.json", json.dumps(manifest, indent=1) + "\n")
+                for rel, path in bundle_files():
+                    dst.write(path, f"resources/site-packages/{rel}")
         partial.replace(target)
     return target

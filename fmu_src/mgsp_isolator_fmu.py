@@ -8,8 +8,14 @@ a refused step returns fmi2Discard with a log message, an invalid parameter is r
 initialisation with a message naming it and its range.
 
 The module name is unique to this FMU (pythonfmu slaves share the host's interpreter).
+A self-contained FMU's packages (``resources/site-packages``) come after the host's on
+``sys.path``: a host's own packages win, the bundle fills in what the host lacks. What stops
+the FMU from starting (a missing or incompatible package, a bundle for another interpreter)
+is named in one message with its fix, on stderr and through the FMI logger (pythonfmu does
+not tell the slave whether logging is on).
 """
 
+import importlib
 import importlib.util
 import io
 import json
@@ -17,19 +23,41 @@ import operator
 import os
 import shutil
 import sys
+import sysconfig
 from pathlib import Path
 
+_RESOURCES = Path(__file__).resolve().parent
 
-def _stable_package_path() -> None:
+
+def _use_bundle() -> tuple[dict, str]:
+    """Append the bundled packages to ``sys.path`` if they are for this interpreter. Returns the
+    bundle's manifest ({} without a bundle) and why it is not used ('' if it is)."""
+    manifest = _RESOURCES / "bundle.json"
+    if not manifest.is_file():
+        return {}, ""
+    built = json.loads(manifest.read_text())
+    here = {"implementation": sys.implementation.name,
+            "python": f"{sys.version_info[0]}.{sys.version_info[1]}", "platform": sysconfig.get_platform()}
+    if any(built[k] != v for k, v in here.items()):
+        return built, (f"its bundled packages are for {built['implementation']} {built['python']} on "
+                       f"{built['platform']}, this process runs {here['implementation']} "
+                       f"{here['python']} on {here['platform']}")
+    site = str(_RESOURCES / "site-packages")
+    if site not in sys.path:
+        sys.path.append(site)
+    return built, ""
+
+
+def _stable_package_path() -> str:
     """Import the bundled mgsp_core from a content-addressed copy in the project's cache
-    (:mod:`mgsp_core.cache`, loaded from the bundle by path), so that numba's on-disk cache
+    (:mod:`mgsp_core.cache`, loaded from the resources by path), so that numba's on-disk cache
     (keyed by source path) survives the master's temporary extraction. A host that already
-    imported mgsp_core keeps its own."""
+    imported mgsp_core keeps its own. Returns why the cache cannot be used ('' if it can)."""
     if "mgsp_core" in sys.modules:
-        return
-    src = Path(__file__).resolve().parent / "mgsp_core"
+        return ""
+    src = _RESOURCES / "mgsp_core"
     if not src.is_dir():
-        return
+        return ""
     spec = importlib.util.spec_from_file_location("_mgsp_fmu_cache", src / "cache.py")
     cache = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cache)
@@ -43,11 +71,63 @@ def _stable_package_path() -> None:
             except OSError:  # another process won the race
                 shutil.rmtree(tmp, ignore_errors=True)
         sys.path.insert(0, str(root))
-    except OSError:
-        pass  # read-only cache: import from the resources (numba then recompiles)
+    except OSError as exc:  # import from the resources: numba then compiles at every start
+        return (f"MGSP cache directory {cache.root()} is not writable ({exc.strerror or exc}): "
+                "every start compiles the kernels again (about a minute) and settles the "
+                "particles again. Fix: set MGSP_CACHE to a writable directory.")
+    return ""
 
 
-_stable_package_path()
+def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
+    """Import every package of ``requirements.txt`` (absent when the builder imports this
+    script). Returns the one message naming each that failed, with the fix ('' if none did),
+    and notes on what is used instead of the bundle."""
+    req = _RESOURCES / "requirements.txt"
+    if not req.is_file():
+        return "", []
+    names = [line.split("==")[0].strip() for line in req.read_text().splitlines()
+             if line.strip() and not line.startswith("#")]
+    failed = []
+    for name in names:
+        try:
+            importlib.import_module(name)
+        except Exception as exc:  # noqa: BLE001 (ImportError, an OSError of a compiled library, ...)
+            failed.append(f"{name} ({type(exc).__name__}: {exc})")
+    site = _RESOURCES / "site-packages"
+    used = {n: (getattr(sys.modules[n], "__version__", "?"), Path(sys.modules[n].__file__).parent)
+            for n in names if n in sys.modules}
+    hosts = {n: f"{v} from {d.parent}" for n, (v, d) in used.items() if not d.is_relative_to(site)}
+    notes = [f"MGSP.fmu does not use its bundled packages: {mismatch}; it uses the host's."] * bool(mismatch)
+    notes += [f"MGSP.fmu uses the host's {n} {hosts[n]} (its bundle has {built['packages'][n]})"
+              for n in hosts if built and not mismatch and used[n][0] != built["packages"][n]]
+    if not failed:
+        return "", notes
+    if mismatch:
+        fix = (f"run it in {built['implementation']} {built['python']} on {built['platform']} "
+               "(a non-Python host: preload that libpython), or install the FMU's requirements "
+               f"into this Python (python -m pip install -r {req}, or pythonfmu deploy MGSP.fmu)")
+    elif built:
+        fix = (f"the host's packages come first on sys.path: install the versions of {req} into "
+               "this Python (python -m pip install -r it), or load the FMU in a process without them")
+    else:
+        fix = (f"install the FMU's requirements into this Python (python -m pip install -r {req}, "
+               "or pythonfmu deploy MGSP.fmu), or use a self-contained FMU "
+               "(python build.py --self-contained)")
+    context = [mismatch] if mismatch else []
+    context += [f"the host's {n} {v}" for n, v in hosts.items()] if built else []
+    return (f"MGSP.fmu cannot start: {'; '.join(failed)}"
+            + "".join(f"; {c}" for c in context) + f". Fix: {fix}."), notes
+
+
+def _report(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+_CACHE_PROBLEM = _stable_package_path()
+_START_PROBLEM, _NOTES = _import_requirements(*_use_bundle())
+if _START_PROBLEM:
+    _report(_START_PROBLEM)
+    raise ImportError(_START_PROBLEM)
 
 import numpy as np  # noqa: E402
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String  # noqa: E402
@@ -78,6 +158,9 @@ class MGSP(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        for note in _NOTES + [_CACHE_PROBLEM] * bool(_CACHE_PROBLEM):
+            self.log(note, Fmi2Status.warning)
+            _report(note)
         d = default_design()
         setattr(self, CONFIG_FILE, "")
         for p in PARAMETERS.values():

@@ -1,9 +1,11 @@
 /* A minimal FMI 2.0 co-simulation master in C, for the tests.
  *
  * usage: mgsp_host LIBRARY RESOURCE_URI GUID VR_X,VR_V,VR_A VR_OUT STEP N AMPLITUDE FREQUENCY
- * Loads the FMU's shared library, drives one base axis (its displacement, velocity and
- * acceleration inputs VR_X, VR_V, VR_A) with x = A sin(2 pi f t) for N steps of STEP seconds
- * and prints "t,y" of output VR_OUT after each step.
+ *                  [r:VR=VALUE | i:VR=VALUE ...]
+ * Loads the FMU's shared library, sets the given real (r:) and integer (i:) parameters in
+ * initialisation mode, drives one base axis (its displacement, velocity and acceleration
+ * inputs VR_X, VR_V, VR_A) with x = A sin(2 pi f t) for N steps of STEP seconds and prints
+ * "t,y" of output VR_OUT after each step.
  * A NaN input at step N/2 checks that doStep refuses it (discard or error) and the host
  * goes on: the step is then repeated with the finite input.
  *
@@ -37,14 +39,16 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
 
 int main(int argc, char **argv) {
-    if (argc != 10) {
-        fprintf(stderr, "usage: %s LIB URI GUID VR_IN VR_OUT STEP N A F\n", argv[0]);
+    if (argc < 10) {
+        fprintf(stderr, "usage: %s LIB URI GUID VR_IN VR_OUT STEP N A F [r:VR=VALUE|i:VR=VALUE ...]\n",
+                argv[0]);
         return 2;
     }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
     LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2SetReal) LOAD(fmi2GetReal) LOAD(fmi2DoStep)
+    LOAD(fmi2SetInteger)
     LOAD(fmi2Terminate) LOAD(fmi2FreeInstance)
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2ValueReference vr_in[3];
@@ -56,6 +60,18 @@ int main(int argc, char **argv) {
     if (!c) { fprintf(stderr, "instantiate failed\n"); return 1; }
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning) return 1;
     if (fmi2EnterInitializationMode(c) > fmi2Warning) return 1;
+    for (int i = 10; i < argc; i++) {
+        char kind;
+        fmi2ValueReference vr;
+        double value;
+        if (sscanf(argv[i], "%c:%u=%lf", &kind, &vr, &value) != 3 || (kind != 'r' && kind != 'i')) {
+            fprintf(stderr, "parameter %s: give r:VR=VALUE or i:VR=VALUE\n", argv[i]);
+            return 2;
+        }
+        fmi2Integer iv = (fmi2Integer)value;
+        fmi2Status st = kind == 'r' ? fmi2SetReal(c, &vr, 1, &value) : fmi2SetInteger(c, &vr, 1, &iv);
+        if (st > fmi2Warning) return 1;
+    }
     if (fmi2ExitInitializationMode(c) > fmi2Warning) return 1;
     int refused = 0;
     for (int k = 0; k < n; k++) {
