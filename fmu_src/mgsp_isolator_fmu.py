@@ -87,12 +87,17 @@ def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
         return "", []
     names = [line.split("==")[0].strip() for line in req.read_text().splitlines()
              if line.strip() and not line.startswith("#")]
-    failed = []
+    missing, broken = [], []
     for name in names:
         try:
             importlib.import_module(name)
-        except Exception as exc:  # noqa: BLE001 (ImportError, an OSError of a compiled library, ...)
-            failed.append(f"{name} ({type(exc).__name__}: {exc})")
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                missing.append(name)
+            else:
+                broken.append((name, exc))
+        except Exception as exc:  # noqa: BLE001 (an ImportError of a version check, an OSError of a library)
+            broken.append((name, exc))
     site = _RESOURCES / "site-packages"
     used = {n: (getattr(sys.modules[n], "__version__", "?"), Path(sys.modules[n].__file__).parent)
             for n in names if n in sys.modules}
@@ -100,23 +105,22 @@ def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
     notes = [f"MGSP.fmu does not use its bundled packages: {mismatch}; it uses the host's."] * bool(mismatch)
     notes += [f"MGSP.fmu uses the host's {n} {hosts[n]} (its bundle has {built['packages'][n]})"
               for n in hosts if built and not mismatch and used[n][0] != built["packages"][n]]
-    if not failed:
+    if not (missing or broken):
         return "", notes
+    what = [mismatch] if mismatch else []
+    what += [f"this Python has no {', '.join(missing)}"] if missing else []
+    what += [f"{n} does not import ({type(exc).__name__}: {exc})" for n, exc in broken]
+    what += [f"the host's {n} {v} comes first" for n, v in hosts.items()] if built and not mismatch else []
+    install = f"install the FMU's requirements into this Python (python -m pip install -r {req}"
     if mismatch:
         fix = (f"run it in {built['implementation']} {built['python']} on {built['platform']} "
-               "(a non-Python host: preload that libpython), or install the FMU's requirements "
-               f"into this Python (python -m pip install -r {req}, or pythonfmu deploy MGSP.fmu)")
+               f"(a non-Python host: preload that libpython), or {install}, or pythonfmu deploy MGSP.fmu)")
     elif built:
-        fix = (f"the host's packages come first on sys.path: install the versions of {req} into "
-               "this Python (python -m pip install -r it), or load the FMU in a process without them")
+        fix = f"{install}), or load the FMU in a process that does not have those packages"
     else:
-        fix = (f"install the FMU's requirements into this Python (python -m pip install -r {req}, "
-               "or pythonfmu deploy MGSP.fmu), or use a self-contained FMU "
+        fix = (f"{install}, or pythonfmu deploy MGSP.fmu), or use a self-contained FMU "
                "(python build.py --self-contained)")
-    context = [mismatch] if mismatch else []
-    context += [f"the host's {n} {v}" for n, v in hosts.items()] if built else []
-    return (f"MGSP.fmu cannot start: {'; '.join(failed)}"
-            + "".join(f"; {c}" for c in context) + f". Fix: {fix}."), notes
+    return f"MGSP.fmu cannot start: {'; '.join(what)}. Fix: {fix}.", notes
 
 
 def _report(message: str) -> None:
