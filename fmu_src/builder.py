@@ -123,7 +123,7 @@ def build(out_dir: Path, self_contained: bool = False) -> Path:
             if self_contained:
                 manifest = dict(interpreter(), packages={n: distribution(n).version for n in RUNTIME})
                 dst.writestr("resources/bundle.json", json.dumps(manifest, indent=1) + "\n")
-                for rel, path in bundle_files():
-                    dst.write(path, f"resources/site-packages/{rel}")
+                for rel, path in bundle_files():  # deflate level 1: 122 MB in 6 s (level 6: 108 MB in 16 s)
+                    dst.write(path, f"resources/site-packages/{rel}", compresslevel=1)
         partial.replace(target)
     return target

@@ -46,12 +46,13 @@ def plain_dir(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fmpy_python(tmp_path_factory):
-    """The interpreter of a fresh virtual environment with only fmpy (and its requirements)."""
+    """The interpreter of a fresh virtual environment with only fmpy (and its requirements),
+    installed by this environment's pip (10 s; 16 s with the venv's own pip)."""
     venv = tmp_path_factory.mktemp("venv") / "fmpy-only"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                    f"fmpy=={version('fmpy')}"], check=True)
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet",
+                    "--disable-pip-version-check", f"fmpy=={version('fmpy')}"], check=True)
     return python
 
 
