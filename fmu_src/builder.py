@@ -83,7 +83,8 @@ def requirements() -> str:
 def interpreter() -> dict:
     """The interpreter a self-contained FMU's compiled packages are for."""
     return {"implementation": sys.implementation.name,
-            "python": f"{sys.version_info[0]}.{sys.version_info[1]}", "platform": sysconfig.get_platform()}
+            "python": f"{sys.version_info[0]}.{sys.version_info[1]}", "platform": sysconfig.get_platform(),
+            "extension_suffix": sysconfig.get_config_var("EXT_SUFFIX")}
 
 
 def bundle_files():

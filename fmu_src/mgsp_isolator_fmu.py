@@ -37,11 +37,12 @@ def _use_bundle() -> tuple[dict, str]:
         return {}, ""
     built = json.loads(manifest.read_text())
     here = {"implementation": sys.implementation.name,
-            "python": f"{sys.version_info[0]}.{sys.version_info[1]}", "platform": sysconfig.get_platform()}
-    if any(built[k] != v for k, v in here.items()):
-        return built, (f"its bundled packages are for {built['implementation']} {built['python']} on "
-                       f"{built['platform']}, this process runs {here['implementation']} "
-                       f"{here['python']} on {here['platform']}")
+            "python": f"{sys.version_info[0]}.{sys.version_info[1]}", "platform": sysconfig.get_platform(),
+            "extension_suffix": sysconfig.get_config_var("EXT_SUFFIX")}
+    if any(built.get(k) != v for k, v in here.items()):
+        def name(i):
+            return f"{i['implementation']} {i['python']} on {i['platform']} ({i['extension_suffix']} modules)"
+        return built, f"its bundled packages are for {name(built)}, this process runs {name(here)}"
     site = str(_RESOURCES / "site-packages")
     if site not in sys.path:
         sys.path.append(site)
@@ -113,8 +114,8 @@ def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
     what += [f"the host's {n} {v} comes first" for n, v in hosts.items()] if built and not mismatch else []
     install = f"install the FMU's requirements into this Python (python -m pip install -r {req}"
     if mismatch:
-        fix = (f"run it in {built['implementation']} {built['python']} on {built['platform']} "
-               f"(a non-Python host: preload that libpython), or {install}, or pythonfmu deploy MGSP.fmu)")
+        fix = (f"run it in {built['implementation']} {built['python']} on {built['platform']} (a "
+               f"non-Python host: preload that libpython), or {install}, or pythonfmu deploy MGSP.fmu)")
     elif built:
         fix = f"{install}), or load the FMU in a process that does not have those packages"
     else:
@@ -128,7 +129,8 @@ def _report(message: str) -> None:
 
 
 _CACHE_PROBLEM = _stable_package_path()
-_START_PROBLEM, _NOTES = _import_requirements(*_use_bundle())
+_START_PROBLEM, _WARNINGS = _import_requirements(*_use_bundle())
+_WARNINGS += [_CACHE_PROBLEM] if _CACHE_PROBLEM else []
 if _START_PROBLEM:
     _report(_START_PROBLEM)
     raise ImportError(_START_PROBLEM)
@@ -162,9 +164,9 @@ class MGSP(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for note in _NOTES + [_CACHE_PROBLEM] * bool(_CACHE_PROBLEM):
-            self.log(note, Fmi2Status.warning)
-            _report(note)
+        for warning in _WARNINGS:
+            self.log(warning, Fmi2Status.warning)
+            _report(warning)
         d = default_design()
         setattr(self, CONFIG_FILE, "")
         for p in PARAMETERS.values():

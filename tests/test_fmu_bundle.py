@@ -151,8 +151,9 @@ def test_bundle_for_another_python_named(bundled_dir, fmpy_python, tmp_path):
     res, err = run_host(fmpy_python, other, 0)
     assert "error" in res
     here = f"{sys.version_info[0]}.{sys.version_info[1]}"
-    assert (f"its bundled packages are for cpython 3.99 on {manifest['platform']}, this process runs "
-            f"cpython {here}") in err, err
+    suffix = f"({manifest['extension_suffix']} modules)"
+    assert (f"its bundled packages are for cpython 3.99 on {manifest['platform']} {suffix}, this process "
+            f"runs cpython {here} on {manifest['platform']} {suffix}") in err, err
     assert "Fix: run it in cpython 3.99" in err
 
 
