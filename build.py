@@ -2,7 +2,7 @@
 DIR/MGSP.fmu (default dist/).
 
 The default FMU (under a megabyte) runs in any host Python that has its requirements
-(``resources/requirements.txt``); ``--self-contained`` also bundles them (about 110 MB), for
+(``resources/requirements.txt``); ``--self-contained`` also bundles them (122 MB), for
 this interpreter's Python version and platform only (see docs/fmu.md).
 """
 

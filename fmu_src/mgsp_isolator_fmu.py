@@ -125,6 +125,7 @@ def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
 
 
 def _report(message: str) -> None:
+    """Write a message to stderr: a host without debug logging sees nothing else."""
     print(message, file=sys.stderr, flush=True)
 
 
