@@ -77,7 +77,7 @@ def complete_model_description(xml: bytes) -> bytes:
 def requirements() -> str:
     """The run-time requirements at the build environment's versions (requirements.txt)."""
     pins = "".join(f"{name}=={distribution(name).version}\n" for name in RUNTIME)
-    return "# what MGSP.fmu imports at run time (pythonfmu deploy MGSP.fmu installs it)\n" + pins
+    return "# what MGSP.fmu imports at run time (pythonfmu deploy -f MGSP.fmu installs it)\n" + pins
 
 
 def interpreter() -> dict:

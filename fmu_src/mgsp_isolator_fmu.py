@@ -101,7 +101,7 @@ def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
             broken.append((name, exc))
     site = _RESOURCES / "site-packages"
     used = {n: (getattr(sys.modules[n], "__version__", "?"), Path(sys.modules[n].__file__).parent)
-            for n in names if n in sys.modules}
+            for n in names if getattr(sys.modules.get(n), "__file__", None)}
     hosts = {n: f"{v} from {d.parent}" for n, (v, d) in used.items() if not d.is_relative_to(site)}
     notes = [f"MGSP.fmu does not use its bundled packages: {mismatch}; it uses the host's."] * bool(mismatch)
     notes += [f"MGSP.fmu uses the host's {n} {hosts[n]} (its bundle has {built['packages'][n]})"
@@ -115,11 +115,11 @@ def _import_requirements(built: dict, mismatch: str) -> tuple[str, list[str]]:
     install = f"install the FMU's requirements into this Python (python -m pip install -r {req}"
     if mismatch:
         fix = (f"run it in {built['implementation']} {built['python']} on {built['platform']} (a "
-               f"non-Python host: preload that libpython), or {install}, or pythonfmu deploy MGSP.fmu)")
+               f"non-Python host: preload that libpython), or {install}, or pythonfmu deploy -f MGSP.fmu)")
     elif built:
         fix = f"{install}), or load the FMU in a process that does not have those packages"
     else:
-        fix = (f"{install}, or pythonfmu deploy MGSP.fmu), or use a self-contained FMU "
+        fix = (f"{install}, or pythonfmu deploy -f MGSP.fmu), or use a self-contained FMU "
                "(python build.py --self-contained)")
     return f"MGSP.fmu cannot start: {'; '.join(what)}. Fix: {fix}.", notes
 
