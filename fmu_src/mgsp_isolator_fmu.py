@@ -197,6 +197,8 @@ class MGSP(Fmi2Slave):
             self.register_variable(Real(n, causality=Fmi2Causality.output,
                                         variability=Fmi2Variability.continuous,
                                         getter=lambda k=k: float(self._legs[k])))
+        self.register_variable(Real("particle_overlap_max", causality=Fmi2Causality.output,
+                                    getter=lambda: self._sim.max_overlap_ratio() if self._sim else 0.0))
         self.register_variable(Integer("contact_count", causality=Fmi2Causality.output,
                                        variability=Fmi2Variability.discrete,
                                        getter=lambda: self._sim.contact_count() if self._sim else 0))

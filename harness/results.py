@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.presets import EXACT_RESOLUTION_HZ, SweepSettings
+from mgsp_core.config import OVERLAP_BOUND
 from mgsp_core.interface import AXES
 
 __all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "half_power_damping",
@@ -52,7 +53,7 @@ UFF58_ONE_POINT_NOTE = ("UFF58: not written, the frequency axis has one point (p
 
 
 #: units of the per-case results, by their names' last part
-_UNITS = {"j": "J", "s": "s", "m": "m", "rad": "rad", "strain": "1"}
+_UNITS = {"j": "J", "s": "s", "m": "m", "rad": "rad", "strain": "1", "ratio": "1"}
 
 
 def assemble(results: dict, settings: SweepSettings):
@@ -80,7 +81,8 @@ def assemble(results: dict, settings: SweepSettings):
     coh = np.full(H.shape, np.nan)
     per_case = {k: np.full(shape_case, np.nan) for k in
                 ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s",
-                 "max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad")}
+                 "max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad",
+                 "max_overlap_ratio")}
     within = np.ones(shape_case, dtype=bool)
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
                 (("step_uncertainty", "step_drift", "step_dwell_s") if stepped else ())}
@@ -272,12 +274,13 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
            if g not in ("fill", "input", "output")}
     peak, f_peak, settled = peak.sel(sel), f_peak.sel(sel), peak_settled(ds).sel(sel)
     inside = ds["within_envelope"].sel(sel) if "within_envelope" in ds else None
+    overlap = ds["max_overlap_ratio"].sel(sel) if "max_overlap_ratio" in ds else None
     fills = [float(f) for f in ds["fill"].values]
     head = ["pair (fig.)"] + [f"{100 * f:g} %" for f in fills] + [
         "ours 25→93 %", "paper 25 %", "paper 93 %", "paper 25→93 %"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     inputs = set(ds["input"].values)
-    unsettled = outside = False
+    unsettled = outside = overlapping = False
     for i, o in PAPER_PAIRS:
         if i not in inputs:
             continue
@@ -285,9 +288,11 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
         fr = [float(f_peak.sel(input=i, output=o, fill=f)) for f in fills]
         ok = [bool(settled.sel(input=i, output=o, fill=f)) for f in fills]
         out = [inside is not None and not bool(inside.sel(input=i, fill=f)) for f in fills]
+        deep = [overlap is not None and float(overlap.sel(input=i, fill=f)) > OVERLAP_BOUND for f in fills]
         cells = [f"{_fmt(v)} @ {x:.0f} Hz" + ("" if good or f == 0.0 else "‡") + ("§" if beyond else "")
-                 for v, x, good, f, beyond in zip(vals, fr, ok, fills, out)]
+                 + ("¶" if past else "") for v, x, good, f, beyond, past in zip(vals, fr, ok, fills, out, deep)]
         outside |= any(out)
+        overlapping |= any(deep)
         unsettled |= not all(good for good, f in zip(ok, fills) if f > 0.0)
         ours = "n/a"
         if 0.25 in fills and 0.93 in fills:
@@ -308,6 +313,10 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
                     "bending strain exceeds the design's limit (`max_stroke_m`, `max_flexure_strain`, "
                     "`within_envelope` in transmissibility.nc): a valid result of the linear-elastic "
                     "model, not an elastic state of the real isolator; lower the level.")
+    if overlapping:
+        rows.append(f"¶ a contact overlap in this case passed {100 * OVERLAP_BOUND:g} % of the particle radius "
+                    f"(`max_overlap_ratio`), beyond Hertz's small-strain range: the particle modulus is too "
+                    f"soft for these impacts.")
     if "step_settled" in ds:
         steps, has = ds["step_settled"].sel(sel), _measured(ds).sel(sel)
         for f in fills:

@@ -34,8 +34,8 @@ from mgsp_core.interface import AXES, LEG_OUTPUTS
 __all__ = ["Case", "cases", "case_path", "load_case", "run_case", "run_sweep"]
 
 #: FMU outputs recorded for every case
-RECORDED = ([f"payload_{a}" for a in AXES] + ["particle_dissipated_energy", "particle_kinetic_energy"]
-            + list(LEG_OUTPUTS))
+RECORDED = ([f"payload_{a}" for a in AXES] + ["particle_dissipated_energy", "particle_kinetic_energy",
+                                              "particle_overlap_max"] + list(LEG_OUTPUTS))
 #: per-case results of the operating envelope (see run_case)
 ENVELOPE = ("max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad",
             "within_envelope")
@@ -144,7 +144,8 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         frequencies); ``H`` (6, n_f) complex, payload CM displacement [m or rad] over base
         displacement [m or rad] for the outputs x, y, z, rx, ry, rz; ``coherence`` (6, n_f)
         [-] (nan for a stepped sine); ``dissipated_energy_j``,
-        ``max_kinetic_energy_j`` [J]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
+        ``max_kinetic_energy_j`` [J]; ``max_overlap_ratio``, the largest contact overlap over
+        the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
         :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; the operating
         envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
@@ -165,6 +166,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         **_envelope(m.envelope, case, settings),
         "dissipated_energy_j": float(m.outputs["particle_dissipated_energy"][-1]),
         "max_kinetic_energy_j": float(np.max(m.outputs["particle_kinetic_energy"])),
+        "max_overlap_ratio": float(np.max(m.outputs["particle_overlap_max"])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
         "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact, **m.per_step,
     }
@@ -325,7 +327,8 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
     zero = np.zeros(1)
     n = f.size
     return _Measured(f, H, np.full(H.shape, np.nan),
-                     {"particle_dissipated_energy": zero, "particle_kinetic_energy": zero}, 0.0, envelope,
+                     {"particle_dissipated_energy": zero, "particle_kinetic_energy": zero,
+                      "particle_overlap_max": zero}, 0.0, envelope,
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
                                "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n)},
                      exact=True)
@@ -372,7 +375,7 @@ def load_case(path: Path) -> dict:
     for k in ("nperseg", "nfft", "host"):
         out[k] = int(out[k])
     out["exact"] = bool(out.get("exact", False))
-    for k in ENVELOPE[:-1]:  # nan: stored before the envelope was recorded
+    for k in (*ENVELOPE[:-1], "max_overlap_ratio"):  # nan: stored before they were recorded
         out[k] = float(out.get(k, np.nan))
     out["within_envelope"] = bool(out.get("within_envelope", True))
     return out

@@ -304,6 +304,10 @@ class DesignTargets:
                  f"must be < max_height_m = {self.max_height_m:g} m")
 
 
+#: largest contact overlap over the particle radius up to which Hertz's small-strain contact
+#: holds well enough [-]: the common criterion for softened DEM moduli, overlaps below about
+#: 1 % of the radius (the contact radius then stays under about a seventh of the radius)
+OVERLAP_BOUND = 0.01
 #: fewest representative cells that can match the honeycomb's particle mass and inertia
 MIN_REPRESENTATIVE_CELLS = 7
 

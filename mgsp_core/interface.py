@@ -64,7 +64,7 @@ PARAMETERS = {p.name: p for p in (
 #: units of the outputs that are not motions
 _OTHER_UNITS = {"base_fx": "N", "base_fy": "N", "base_fz": "N", "base_mx": "N.m", "base_my": "N.m",
                 "base_mz": "N.m", "particle_dissipated_energy": "J", "particle_kinetic_energy": "J",
-                **dict.fromkeys(LEG_OUTPUTS[:6], "m"), "flexure_rotation_max": "rad"}
+                **dict.fromkeys(LEG_OUTPUTS[:6], "m"), "flexure_rotation_max": "rad", "particle_overlap_max": "1"}
 
 
 def unit_of(name: str) -> str:

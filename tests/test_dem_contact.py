@@ -321,3 +321,18 @@ def test_wall_velocity_is_the_time_derivative_of_the_wall_position():
     speed = np.linalg.norm(fd)
     np.testing.assert_allclose(vc + np.cross(o, lever), fd, rtol=0, atol=1e-7 * speed)
     assert np.linalg.norm(vc + np.cross(o, x) - fd) > 0.02 * speed, "the old lever arm is not consistent"
+
+
+def test_largest_overlap_is_the_hertz_maximum_for_an_elastic_impact():
+    """Two spheres meeting head-on elastically at 2 x 0.5 m/s: the bed records the largest
+    overlap over the radius, Hertz's (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) / R (1 %)."""
+    p = Particles(restitution=1.0, friction=0.0, wall_friction=0.0)
+    r = 0.5 * p.diameter_m
+    v = 0.5
+    pos = np.array([[-r - 2e-6, 0.0, 0.0], [r + 2e-6, 0.0, 0.0]])
+    bed, geom, prm = make_bed(pos, np.array([[v, 0, 0], [-v, 0, 0]]), p, 5e-9)
+    collide(bed, geom, prm, max_steps=100000)
+    m = prm[dk.P_M]
+    ystar = p.youngs_modulus_pa / (2 * (1 - p.poisson_ratio ** 2))
+    delta = (15 * (0.5 * m) * (2 * v) ** 2 / (16 * ystar * math.sqrt(0.5 * r))) ** 0.4
+    assert bed.overlap[0] == pytest.approx(delta / r, rel=1e-2)

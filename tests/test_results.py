@@ -184,6 +184,24 @@ def test_summary_table_beside_paper(ds, grid_point):
     assert "The 0 % column is exact" in summary_table(exact, grid_point)
 
 
+def test_summary_table_marks_cases_past_the_envelope_and_the_overlap_bound(ds):
+    """A case beyond the envelope carries §, one whose contacts overlapped past 1 % of the
+    radius carries ¶, each with its note; an unmarked dataset has neither."""
+    from mgsp_core.config import OVERLAP_BOUND
+
+    marked = ds.copy()
+    marked["within_envelope"] = marked["within_envelope"].copy()
+    marked["within_envelope"].loc[{"seed": 0, "fill": 0.5, "input": "x"}] = False
+    marked["max_overlap_ratio"] = marked["max_overlap_ratio"].fillna(0.0)
+    marked["max_overlap_ratio"].loc[{"seed": 0, "fill": 0.93, "input": "x"}] = 2 * OVERLAP_BOUND
+    text = summary_table(marked)
+    xx = next(line for line in text.splitlines() if line.startswith("| X/X (6)")).split("|")
+    assert xx[4].strip().endswith("§") and xx[6].strip().endswith("¶") and "§" not in xx[3]
+    assert "beyond the operating envelope" in text and "beyond Hertz's small-strain range" in text
+    plain = summary_table(ds)
+    assert "§" not in plain and "¶" not in plain
+
+
 def test_summary_table_marks_unsettled_peaks(ds):
     """A stepped sine's peak whose step did not settle carries a mark and a note."""
     import xarray as xr

@@ -151,6 +151,7 @@ class CoupledSimulator:
         self.clock[:] = 0.0
         self.ledger[:] = 0.0
         self.dem_acc[:] = 0.0
+        bed.arrays.overlap[:] = 0.0
         self.q_eq[:] = self.q
         self.wrench_eq[:] = self.wrench
         ck.outputs(self._model, self.base, self.q, self.qd, self.wrench, self.q_eq, self.wrench_eq,
@@ -260,6 +261,12 @@ class CoupledSimulator:
             return 0.0
         e = self.bed.energy()
         return e["kinetic_j"] + e["rotational_j"]
+
+    def max_overlap_ratio(self) -> float:
+        """The largest contact overlap over the particle radius in any simulated cell since
+        initialisation [-] (0 without particles); Hertz's law assumes it small (see
+        :data:`mgsp_core.config.OVERLAP_BOUND`)."""
+        return 0.0 if self.bed is None else float(self.bed.arrays.overlap.max())
 
     def contact_count(self) -> int:
         """Contacts (particle-particle and particle-wall) in the simulated cells at the last step."""

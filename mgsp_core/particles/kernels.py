@@ -116,10 +116,11 @@ BED_FIELDS = (
     # moments sum m x x^T (xx, yy, zz, xy, xz, yz) [kg m^2], energy at the last step [J],
     # contacts when it fell asleep
     "cell_mom",
+    "overlap",  # (C,) largest contact overlap over the particle radius in the cell since reset [-]
 )
 #: fields that make up the restorable state (the rest is scratch)
 STATE_FIELDS = ("x", "v", "w", "f", "tq", "nb", "nb_n", "xi_p", "xi_w", "x_ref",
-                "cell_un", "cell_ut", "sleep", "calm", "cell_u", "cell_wall", "cell_mom")
+                "cell_un", "cell_ut", "sleep", "calm", "cell_u", "cell_wall", "cell_mom", "overlap")
 #: names of the arrays of a :class:`Geom`, in order
 GEOM_FIELDS = (
     "cell_pos",  # (C,3) global rest position of each cell centre [m]
@@ -385,13 +386,14 @@ def _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, nb, nb_n, xi_p, prm):
     """Contacts of the Verlet pairs among particles s0:s1: the force law of
     :func:`_hertz_mindlin` and :func:`_rolling`, loaded on both particles by :func:`_load` and
     :func:`_couple`; the history of a pair apart is reset.  Returns their (normal elastic,
-    tangential spring) energy [J]."""
+    tangential spring) energy [J] and the largest overlap [m]."""
     r = prm[P_R]
     dt = prm[P_DT]
     kh, gn, stc, gtc, mu, mur = _coefficients(prm, P_KH_PP)
     d2max = 4.0 * r * r
     un = 0.0
     ut = 0.0
+    dmax = 0.0
     for i in range(s0, s1):
         for s in range(nb_n[i]):
             j = nb[i, s]
@@ -409,6 +411,7 @@ def _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, nb, nb_n, xi_p, prm):
             ny = dy / dist
             nz = dz / dist
             delta = 2.0 * r - dist
+            dmax = max(dmax, delta)
             cl = r - 0.5 * delta
             # relative velocity of i's contact point with respect to j's
             sx = w[i, 0] + w[j, 0]
@@ -436,7 +439,7 @@ def _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, nb, nb_n, xi_p, prm):
             if rolls:
                 _couple(tq, acc_p, i, mr, wrx, wry, wrz)
                 _couple(tq, acc_p, j, mr, -wrx, -wry, -wrz)
-    return un, ut
+    return un, ut, dmax
 
 
 @njit(cache=True, inline="always")
@@ -451,8 +454,9 @@ def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm,
     Writes the particles' wrench on the walls into ``cell_wr[c]`` [N, N m]: the force and
     its moment about the cell-frame origin at the contact points' reference positions (the
     generalised force of the walls' rigid motion, so that its power is the walls' work).
-    Continues the energies un, ut [J] of :func:`_pair_contacts`; returns (un, ut, power of the walls on the particles [W], wall-side parts of the
-    normal, tangential and rolling dissipation powers [W]).
+    Continues the energies un, ut [J] of :func:`_pair_contacts`; returns (un, ut, power of
+    the walls on the particles [W], wall-side parts of the normal, tangential and rolling
+    dissipation powers [W], the largest overlap [m]).
     """
     r = prm[P_R]
     dt = prm[P_DT]
@@ -461,6 +465,7 @@ def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm,
     dn_w = 0.0
     wt_w = 0.0
     dr_w = 0.0
+    dmax = 0.0
     fwx = 0.0
     fwy = 0.0
     fwz = 0.0
@@ -478,6 +483,7 @@ def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm,
                 xi_w[i, k, 1] = 0.0
                 xi_w[i, k, 2] = 0.0
                 continue
+            dmax = max(dmax, delta)
             nx = -pnx
             ny = -pny
             nz = -pnz
@@ -534,7 +540,7 @@ def _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, xi_w, planes, cell_wr, prm,
     cell_wr[c, 3] = mwx
     cell_wr[c, 4] = mwy
     cell_wr[c, 5] = mwz
-    return un, ut, win, dn_w, wt_w, dr_w
+    return un, ut, win, dn_w, wt_w, dr_w, dmax
 
 
 @njit(cache=True, inline="always")
@@ -785,10 +791,11 @@ def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
         _rebuild(c, s0, s1, x, bed.nb, bed.nb_n, bed.xi_p, bed.x_ref, bed.nb_tmp, bed.xi_tmp,
                  bed.status, rc * rc, dcx, dcy, dcz)
     _clear_loads(s0, s1, f, tq, acc_p, prm)
-    un, ut = _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, bed.nb, bed.nb_n, bed.xi_p, prm)
-    un, ut, win, dn_w, wt_w, dr_w = _wall_contacts(c, s0, s1, x, v, w, f, tq, acc_p, bed.xi_w,
-                                                   planes, cell_wr, prm, vcx, vcy, vcz, ox, oy, oz,
-                                                   dcx, dcy, dcz, u[3], u[4], u[5], un, ut)
+    un, ut, d_pair = _pair_contacts(s0, s1, x, v, w, f, tq, acc_p, bed.nb, bed.nb_n, bed.xi_p, prm)
+    un, ut, win, dn_w, wt_w, dr_w, d_wall = _wall_contacts(
+        c, s0, s1, x, v, w, f, tq, acc_p, bed.xi_w, planes, cell_wr, prm, vcx, vcy, vcz, ox, oy, oz,
+        dcx, dcy, dcz, u[3], u[4], u[5], un, ut)
+    bed.overlap[c] = max(bed.overlap[c], max(d_pair, d_wall) / prm[P_R])
     if advance:
         _kick_and_ledger(c, s0, s1, v, w, f, tq, acc_p, cell_en, cell_ut, prm, win, dn_w, wt_w,
                          dr_w, ut)
@@ -1157,4 +1164,5 @@ def allocate_bed(counts) -> Bed:
         xi_tmp=np.zeros((ncell, MAX_NB, 3)), status=np.zeros(ncell, dtype=np.int32),
         sleep=np.zeros(ncell, dtype=np.int32), calm=np.zeros(ncell, dtype=np.int64),
         cell_u=np.zeros((ncell, 6)), cell_wall=np.zeros((ncell, 12)), cell_mom=np.zeros((ncell, 11)),
+        overlap=np.zeros(ncell),
     )
