@@ -8,6 +8,10 @@ Two realisations of the same reduced model (no particles):
 - :func:`base_motion_system`: base displacement, velocity and acceleration in (18), the payload
   CM's displacement, velocity and acceleration out (18), states [q, q'] as in the FMU.
 
+and, for the system co-simulation (``mgsp system``), the isolator with the reaction on its
+base (:func:`isolator_system`, the FMU's 24 outputs), the shaker table
+(:func:`table_system`) and the two-way interconnection of both (:func:`coupled_system`).
+
 Frequencies are in Hz at this interface; responses are complex arrays shaped
 (n_out, n_in, n_freq).
 """
@@ -20,10 +24,21 @@ import control
 import numpy as np
 
 from mgsp_core.interface import AXES
+from mgsp_core.interface import BASE_INPUTS, PAYLOAD_OUTPUTS, REACTION_OUTPUTS
 from mgsp_core.structure.modal import ReducedModel
+from mgsp_core.structure.table import TableModes
 
 __all__ = ["modal_transmissibility", "displacement_system", "base_motion_system",
-           "frequency_response", "transmissibility"]
+           "isolator_system", "table_system", "coupled_system", "TABLE_MOTION", "TABLE_WRENCH",
+           "DRIVE_FORCE", "frequency_response", "transmissibility"]
+
+#: the table's interface motion: displacement, velocity, acceleration of each axis (18 names)
+TABLE_MOTION = tuple(f"interface_{k}{a}" for k in ("", "v", "a") for a in AXES)
+#: the wrench the isolator exerts on the table at the interface point (6 names)
+TABLE_WRENCH = ("interface_fx", "interface_fy", "interface_fz", "interface_mx", "interface_my",
+                "interface_mz")
+#: the shaker's drive force on the table (3 names)
+DRIVE_FORCE = ("drive_fx", "drive_fy", "drive_fz")
 
 
 def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
@@ -71,6 +86,54 @@ def base_motion_system(rm: ReducedModel) -> control.StateSpace:
     names = [f"{k}{ax}" for k in ("", "v", "a") for ax in AXES]
     return control.ss(a, b, c, d, inputs=[f"base_{n_}" for n_ in names],
                       outputs=[f"payload_{n_}" for n_ in names])
+
+
+def isolator_system(rm: ReducedModel) -> control.StateSpace:
+    """The isolator as the FMU at zero fill: inputs the 18 base motions (:data:`BASE_INPUTS`,
+    [m, m/s, m/s^2; rad, ...]), outputs the 18 payload CM motions and the reaction on the base
+    (6, [N, N m]; :data:`REACTION_OUTPUTS`): R = L^T (2 zeta Omega q' + Omega^2 q) +
+    (L^T L - M_rigid) x_b'' (as :func:`mgsp_core.coupled.kernels.outputs` without particles)."""
+    n = rm.n_modes
+    motion = base_motion_system(rm)
+    lt = rm.participation.T
+    c = np.vstack([motion.C, np.hstack([lt @ np.diag(rm.omega_rad_s**2),
+                                        lt @ np.diag(2 * rm.damping_ratio * rm.omega_rad_s)])])
+    d = np.vstack([motion.D, np.zeros((6, 18))])
+    d[18:, 12:] = lt @ rm.participation - rm.reaction_base
+    assert c.shape == (24, 2 * n)
+    return control.ss(motion.A, motion.B, c, d, inputs=[n_ for names in BASE_INPUTS for n_ in names],
+                      outputs=list(PAYLOAD_OUTPUTS + REACTION_OUTPUTS))
+
+
+def table_system(tm: TableModes) -> control.StateSpace:
+    """The shaker table: inputs the isolator's wrench on it (6, [N, N m]; :data:`TABLE_WRENCH`)
+    and the drive force (3, [N]; :data:`DRIVE_FORCE`), outputs the interface motion (18,
+    [m, m/s, m/s^2; rad, ...]; :data:`TABLE_MOTION`); states [q, q']."""
+    n = tm.n_modes
+    om2, c2 = np.diag(tm.omega_rad_s**2), np.diag(2 * tm.damping_ratio * tm.omega_rad_s)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-om2, -c2]])
+    g = np.hstack([tm.phi_interface.T, tm.phi_drive.T])  # (n, 9) modal force per input
+    b = np.vstack([np.zeros((n, 9)), g])
+    p = tm.phi_interface
+    c = np.block([[p, np.zeros((6, n))], [np.zeros((6, n)), p], [-p @ om2, -p @ c2]])
+    d = np.zeros((18, 9))
+    d[12:] = p @ g
+    return control.ss(a, b, c, d, inputs=list(TABLE_WRENCH + DRIVE_FORCE), outputs=list(TABLE_MOTION))
+
+
+def coupled_system(rm: ReducedModel, tm: TableModes) -> control.StateSpace:
+    """The two-way interconnection of :func:`table_system` and :func:`isolator_system`: the
+    table's interface motion drives the isolator's base, the isolator's reaction acts on the
+    table. Inputs the drive force (3, [N]), outputs the payload's 18 motions, the reaction (6)
+    and the table's 18 interface motions."""
+    iso, tab = isolator_system(rm), table_system(tm)
+    both = control.append(iso, tab)  # inputs [18 base motions, 6 wrench, 3 drive], outputs [24, 18]
+    q = np.zeros((27, 42))
+    q[:18, 24:] = np.eye(18)  # the isolator's base motion is the table's interface motion
+    q[18:24, 18:24] = np.eye(6)  # the table carries the isolator's reaction
+    loop = control.feedback(both, q, sign=+1)
+    return control.ss(loop.A, loop.B[:, 24:], loop.C, loop.D[:, 24:], inputs=list(DRIVE_FORCE),
+                      outputs=list(PAYLOAD_OUTPUTS + REACTION_OUTPUTS + TABLE_MOTION))
 
 
 def frequency_response(sys: control.StateSpace, f_hz: np.ndarray) -> np.ndarray:
