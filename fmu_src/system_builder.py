@@ -17,7 +17,7 @@ from xml.etree import ElementTree as ET
 
 from mgsp_core.structure.table import ShakerTable, table_modes
 
-__all__ = ["build_table", "build_drive"]
+__all__ = ["build_drive", "build_table"]
 
 #: unit name -> its SI base-unit exponents, for the model descriptions' UnitDefinitions
 _BASE_UNITS = {

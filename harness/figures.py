@@ -4,7 +4,9 @@
   :func:`figure_data` computes what a figure shows (pure, from the Dataset), :func:`plot_pair`
   draws it and :func:`paper_figures` writes all twelve;
 * :func:`plot_transmissibility`: log magnitudes of a few complex FRFs (``mgsp linear-frf``);
-* :func:`plot_cell_energy`: the energy ledger of a shaken-cell run over time (``mgsp cell``).
+* :func:`plot_cell_energy`: the energy ledger of a shaken-cell run over time (``mgsp cell``);
+* :func:`plot_system`: a system co-simulation (``mgsp system``): payload and table response,
+  interface power and work.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 from harness.results import LABEL, PAPER_FIGURE, PAPER_PAIRS
 
 __all__ = ["FigureData", "figure_data", "paper_figures", "plot_cell_energy", "plot_pair",
-           "plot_transmissibility"]
+           "plot_system", "plot_transmissibility"]
 
 
 def _pyplot():
@@ -166,3 +168,36 @@ def plot_cell_energy(result, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def plot_system(run, path: str | Path, title: str = "") -> Path:
+    """Three panels over time of a :class:`harness.system.SystemRun`: the vertical acceleration
+    of the table's interface point and of the payload CM [m/s^2], their pitch accelerations
+    [rad/s^2], and the power [W] and work [J] the table delivers to the isolator; writes a PNG."""
+    plt = _pyplot()
+    t = run.time
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for ax, k, unit, label in ((axes[0], 14, "m/s$^2$", "z"), (axes[1], 16, "rad/s$^2$", "ry")):
+        ax.plot(t, run.table[k], lw=0.9, label=f"table (isolator base), {label}")
+        ax.plot(t, run.payload[k], lw=0.9, label=f"payload CM, {label}")
+        ax.set_ylabel(f"acceleration {label} [{unit}]")
+        ax.legend(fontsize=8, loc="upper left")
+        ax.grid(alpha=0.3)
+    axes[2].plot(t, run.interface_power, lw=0.8, label="power into the isolator [W]")
+    axes[2].set_ylabel("power [W]")
+    work = axes[2].twinx()
+    work.plot(t, run.interface_work, color="k", lw=1.2, label="work done on the isolator [J]")
+    if run.particle_dissipated_energy[-1] > 0:
+        work.plot(t, run.particle_dissipated_energy, color="C3", lw=1.2, label="dissipated by the particles [J]")
+    work.set_ylabel("energy [J]")
+    lines = axes[2].get_legend_handles_labels()
+    more = work.get_legend_handles_labels()
+    axes[2].legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="upper left")
+    axes[2].grid(alpha=0.3)
+    axes[2].set_xlabel("time [s]")
+    axes[0].set_title(title or f"MGSP on a shaker table, libcosim, step {run.step_size_s:g} s", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

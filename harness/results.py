@@ -349,3 +349,32 @@ def write_all(ds, out_dir) -> dict:
     table.write_text("\n".join(text) + "\n")
     paths["table"] = table
     return paths
+
+
+#: columns of the system CSV: name, (record, row) of :class:`harness.system.SystemRun`
+_SYSTEM_COLUMNS = (
+    ("drive_fz_n", "drive", 2), ("table_z_m", "table", 2), ("table_az_m_s2", "table", 14),
+    ("table_ry_rad", "table", 4), ("table_ary_rad_s2", "table", 16), ("payload_z_m", "payload", 2),
+    ("payload_az_m_s2", "payload", 14), ("payload_ry_rad", "payload", 4),
+    ("payload_ary_rad_s2", "payload", 16), ("reaction_fz_n", "reaction", 2),
+    ("reaction_my_nm", "reaction", 4),
+)
+
+
+def write_system_csv(run, path, every: int = 10) -> Path:
+    """A system run (:class:`harness.system.SystemRun`) as CSV, every `every`-th communication
+    point: time, drive force, the table's and the payload's vertical and pitch motion, the
+    reaction, the interface power and work and the particles' dissipated energy (SI units,
+    named in the header)."""
+    k = slice(None, None, every)
+    cols = {"time_s": run.time[k]}
+    cols.update({name: getattr(run, rec)[row][k] for name, rec, row in _SYSTEM_COLUMNS})
+    cols["interface_power_w"] = run.interface_power[k]
+    cols["interface_work_j"] = run.interface_work[k]
+    cols["particle_dissipated_energy_j"] = run.particle_dissipated_energy[k]
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        w.writerows(zip(*(np.asarray(v).tolist() for v in cols.values())))
+    return path

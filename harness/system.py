@@ -162,10 +162,10 @@ def run_system(ssd_path: str | Path, stop_time: float, step_size: float,
     SystemRun
     """
     CosimEnums, CosimExecution, CosimLogging, CosimObserver = _libcosimpy()
-    step_ns = int(round(step_size * 1e9))
+    step_ns = round(step_size * 1e9)
     if not (step_size > 0 and step_ns > 0 and abs(step_ns - step_size * 1e9) < 1e-3):
         fail("step_size", step_size, "must be > 0 s and a whole number of nanoseconds")
-    n_steps = int(round(stop_time / step_size))
+    n_steps = round(stop_time / step_size)
     if not (stop_time > 0 and n_steps >= 1):
         fail("stop_time", stop_time, f"must be at least one step of {step_size:g} s")
     CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)

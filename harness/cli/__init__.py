@@ -1,7 +1,8 @@
 """The ``mgsp`` command line: a small front end over the library's functions.
 
 One module per subcommand (:mod:`~harness.cli.design`, :mod:`~harness.cli.linear_frf`,
-:mod:`~harness.cli.cell`, :mod:`~harness.cli.sweep`, :mod:`~harness.cli.convergence`),
+:mod:`~harness.cli.cell`, :mod:`~harness.cli.sweep`, :mod:`~harness.cli.convergence`,
+:mod:`~harness.cli.system`),
 each registering its options with ``add_parser`` and running with ``run(args)``; the
 work is done by library functions, the modules only parse, call and print. Every input
 error (:class:`mgsp_core.validation.InputError`) becomes one line on stderr and exit
@@ -13,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.cli import cell, convergence, design, linear_frf, sweep
+from harness.cli import cell, convergence, design, linear_frf, sweep, system
 from mgsp_core.validation import InputError
 
 __all__ = ["build_parser", "main"]
@@ -23,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mgsp", description="MGSP: a particle-damped vibration "
                                 "isolator (FE + DEM), its co-simulation FMU and FRF harness")
     sub = p.add_subparsers(dest="command", required=True)
-    for command in (design, linear_frf, cell, sweep, convergence):
+    for command in (design, linear_frf, cell, sweep, convergence, system):
         command.add_parser(sub)
     return p
 
@@ -35,3 +36,6 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"mgsp {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ImportError as exc:  # an optional dependency (libcosimpy for mgsp system): the message names the fix
+        print(f"mgsp {args.command}: error: {exc}", file=sys.stderr)
+        return 1

@@ -23,14 +23,23 @@ import math
 import control
 import numpy as np
 
-from mgsp_core.interface import AXES
-from mgsp_core.interface import BASE_INPUTS, PAYLOAD_OUTPUTS, REACTION_OUTPUTS
+from mgsp_core.interface import AXES, BASE_INPUTS, PAYLOAD_OUTPUTS, REACTION_OUTPUTS
 from mgsp_core.structure.modal import ReducedModel
 from mgsp_core.structure.table import TableModes
 
-__all__ = ["modal_transmissibility", "displacement_system", "base_motion_system",
-           "isolator_system", "table_system", "coupled_system", "TABLE_MOTION", "TABLE_WRENCH",
-           "DRIVE_FORCE", "frequency_response", "transmissibility"]
+__all__ = [
+    "DRIVE_FORCE",
+    "TABLE_MOTION",
+    "TABLE_WRENCH",
+    "base_motion_system",
+    "coupled_system",
+    "displacement_system",
+    "frequency_response",
+    "isolator_system",
+    "modal_transmissibility",
+    "table_system",
+    "transmissibility",
+]
 
 #: the table's interface motion: displacement, velocity, acceleration of each axis (18 names)
 TABLE_MOTION = tuple(f"interface_{k}{a}" for k in ("", "v", "a") for a in AXES)
