@@ -141,6 +141,21 @@ def _samples(observer, index: int, reference: int, n_steps: int) -> list:
     return values
 
 
+def _check_overrides(parameters: dict) -> None:
+    """Refuse invalid start values before libcosim sees them: libcosim ends the whole process
+    when an FMU refuses its parameters at initialisation."""
+    from mgsp_core.interface import PARAMETERS, design_from_parameters
+
+    iso = {k.partition(".")[2]: v for k, v in parameters.items()
+           if k.partition(".")[0] == ISOLATOR and k.partition(".")[2] in PARAMETERS}
+    design_from_parameters({k: PARAMETERS[k].kind(v) for k, v in iso.items()})
+    for key in (f"{DRIVE}.frequency", f"{DRIVE}.ramp_time"):
+        if key in parameters and not float(parameters[key]) >= 0:
+            fail(key, parameters[key], "must be >= 0")
+    if f"{TABLE}.extrapolation" in parameters and parameters[f"{TABLE}.extrapolation"] not in (0, 1):
+        fail(f"{TABLE}.extrapolation", parameters[f"{TABLE}.extrapolation"], "must be 0 (hold) or 1 (linear)")
+
+
 def run_system(ssd_path: str | Path, stop_time: float, step_size: float,
                parameters: dict | None = None) -> SystemRun:
     """Run a prepared system (:func:`prepare_system`) from 0 to `stop_time` through libcosim.
@@ -168,6 +183,7 @@ def run_system(ssd_path: str | Path, stop_time: float, step_size: float,
     n_steps = round(stop_time / step_size)
     if not (stop_time > 0 and n_steps >= 1):
         fail("stop_time", stop_time, f"must be at least one step of {step_size:g} s")
+    _check_overrides(parameters or {})
     CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)
     t0 = _time.perf_counter()
     ex = CosimExecution.CosimExecution.from_ssp_file(str(ssd_path), step_size=step_ns)

@@ -20,6 +20,7 @@ from harness.system import prepare_system, run_system
 from mgsp_core.structure.linear import coupled_system, frequency_response
 from mgsp_core.structure.modal import reduced_model
 from mgsp_core.structure.table import ShakerTable, table_modes
+from mgsp_core.validation import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.fmu
@@ -142,11 +143,15 @@ def test_cli_system_writes_plot_and_csv(tmp_path, capsys):
     assert header[0] == "time_s" and "interface_power_w" in header and "payload_az_m_s2" in header
 
 
-def test_cli_system_errors(tmp_path, capsys, monkeypatch):
+def test_cli_system_errors(ssd, tmp_path, capsys, monkeypatch):
     assert main(["system", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "SystemStructure.ssd" in capsys.readouterr().err
     assert main(["system", "--set", "drive.frequency", "--out", str(tmp_path / "o")]) == 2
     assert "COMPONENT.NAME=VALUE" in capsys.readouterr().err
+    with pytest.raises(InputError, match=r"fill_fraction = 1\.5"):  # refused before libcosim ends the process
+        run_system(ssd, 0.01, 1e-4, {"mgsp.fill_fraction": 1.5})
+    with pytest.raises(InputError, match=r"table\.extrapolation = 2"):
+        run_system(ssd, 0.01, 1e-4, {"table.extrapolation": 2})
     monkeypatch.setitem(sys.modules, "libcosimpy", None)  # as if not installed
     with pytest.raises(ImportError, match=r"pip install 'mgsp\[system\]'"):
         run_system(tmp_path / "SystemStructure.ssd", 0.01, 1e-4)
