@@ -24,7 +24,7 @@ from mgsp_core.interface import PAYLOAD_OUTPUTS, REACTION_OUTPUTS
 from mgsp_core.structure.linear import TABLE_MOTION
 from mgsp_core.validation import InputError, fail
 
-__all__ = ["SSD_NAME", "SystemRun", "default_example", "prepare_system", "run_system"]
+__all__ = ["SSD_NAME", "SystemRun", "default_example", "libcosimpy_modules", "prepare_system", "run_system"]
 
 #: the system structure file of an example folder
 SSD_NAME = "SystemStructure.ssd"
@@ -34,8 +34,9 @@ _ENERGIES = ("particle_dissipated_energy", "particle_kinetic_energy")
 _DRIVE_OUT = ("force_x", "force_y", "force_z")
 
 
-def _libcosimpy():
-    """libcosimpy's modules, or an error that names the fix."""
+def libcosimpy_modules():
+    """libcosimpy's modules (CosimEnums, CosimExecution, CosimLogging, CosimObserver), or an
+    ImportError that names the fix."""
     try:
         from libcosimpy import CosimEnums, CosimExecution, CosimLogging, CosimObserver
     except ImportError as exc:
@@ -176,7 +177,7 @@ def run_system(ssd_path: str | Path, stop_time: float, step_size: float,
     -------
     SystemRun
     """
-    CosimEnums, CosimExecution, CosimLogging, CosimObserver = _libcosimpy()
+    CosimEnums, CosimExecution, CosimLogging, CosimObserver = libcosimpy_modules()
     step_ns = round(step_size * 1e9)
     if not (step_size > 0 and step_ns > 0 and abs(step_ns - step_size * 1e9) < 1e-3):
         fail("step_size", step_size, "must be > 0 s and a whole number of nanoseconds")

@@ -153,5 +153,7 @@ def test_cli_system_errors(ssd, tmp_path, capsys, monkeypatch):
     with pytest.raises(InputError, match=r"table\.extrapolation = 2"):
         run_system(ssd, 0.01, 1e-4, {"table.extrapolation": 2})
     monkeypatch.setitem(sys.modules, "libcosimpy", None)  # as if not installed
+    assert main(["system", "--out", str(tmp_path / "o")]) == 1
+    assert "pip install 'mgsp[system]'" in capsys.readouterr().err
     with pytest.raises(ImportError, match=r"pip install 'mgsp\[system\]'"):
-        run_system(tmp_path / "SystemStructure.ssd", 0.01, 1e-4)
+        run_system(ssd, 0.01, 1e-4)

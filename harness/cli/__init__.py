@@ -36,6 +36,3 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"mgsp {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except ImportError as exc:  # an optional dependency (libcosimpy for mgsp system): the message names the fix
-        print(f"mgsp {args.command}: error: {exc}", file=sys.stderr)
-        return 1

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -51,8 +52,13 @@ def _overrides(items: list[str]) -> dict:
 def run(args) -> int:
     from harness.figures import plot_system
     from harness.results import write_system_csv
-    from harness.system import default_example, prepare_system, run_system
+    from harness.system import default_example, libcosimpy_modules, prepare_system, run_system
 
+    try:
+        libcosimpy_modules()
+    except ImportError as exc:  # an optional dependency: one line that names the fix
+        print(f"mgsp system: error: {exc}", file=sys.stderr)
+        return 1
     overrides = _overrides(args.set)
     example = Path(args.path) if args.path else default_example()
     out = Path(args.out)
