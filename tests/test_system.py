@@ -48,6 +48,17 @@ def test_coupled_model_static_limit():
                                err_msg="static interface compliance")
 
 
+def test_table_refuses_bad_values_and_its_fmus_validate(ssd):
+    with pytest.raises(InputError, match=r"table\.mass_kg = -1\.0: must be > 0"):
+        ShakerTable(mass_kg=-1.0)
+    with pytest.raises(InputError, match=r"table\.stiffness = \(1\.0,\): must have 6 values"):
+        ShakerTable(stiffness=(1.0,))
+    from fmpy.validation import validate_fmu
+
+    for name in ("ShakerTable.fmu", "ShakerDrive.fmu"):
+        assert validate_fmu(str(ssd.parent / name)) == [], name
+
+
 def _design(damping_ratio=None):
     from mgsp_core.config import default_design
 

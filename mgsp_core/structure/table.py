@@ -93,11 +93,6 @@ class TableModes:
         return {k: getattr(self, k).tolist() for k in ("omega_rad_s", "damping_ratio", "phi_interface",
                                                        "phi_drive")}
 
-    @classmethod
-    def from_dict(cls, d: dict) -> TableModes:
-        return cls(**{k: np.asarray(d[k], float) for k in ("omega_rad_s", "damping_ratio", "phi_interface",
-                                                           "phi_drive")})
-
 
 def rigid_map(r_m: np.ndarray) -> np.ndarray:
     """(6, 6) map from a rigid body's motion at its CM to its 6-DOF motion at a point at
