@@ -43,12 +43,13 @@ _BASE_UNITS = {
     "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "rad/s2": {"rad": "1", "s": "-2"},
     "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
     "J": {"kg": "1", "m": "2", "s": "-2"}, "kg/m3": {"kg": "1", "m": "-3"},
-    "Pa": {"kg": "1", "m": "-1", "s": "-2"}, "s": {"s": "1"}, "1": {},
+    "Pa": {"kg": "1", "m": "-1", "s": "-2"}, "s": {"s": "1"}, "Hz": {"s": "-1"}, "1": {},
 }
 
 
-def complete_model_description(xml: bytes) -> bytes:
-    """Add unit definitions, units and ModelStructure/InitialUnknowns."""
+def complete_model_description(xml: bytes, unit_of=unit_of) -> bytes:
+    """Add unit definitions, units (``unit_of(name)`` of each Real variable, default the MGSP
+    FMU's) and ModelStructure/InitialUnknowns."""
     root = ET.fromstring(xml)
     variables = root.find("ModelVariables")
     used = set()

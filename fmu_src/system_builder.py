@@ -4,7 +4,7 @@
 (:func:`mgsp_core.structure.table.table_modes`) in its resources; ``build_drive(out_dir)``
 writes out_dir/ShakerDrive.fmu. Both need only numpy and pythonfmu's Python side at run
 time. The model descriptions get units and ``ModelStructure/InitialUnknowns``, as
-``MGSP.fmu``'s (:mod:`fmu_src.builder`).
+``MGSP.fmu``'s (:func:`fmu_src.builder.complete_model_description`).
 """
 
 from __future__ import annotations
@@ -13,19 +13,11 @@ import json
 import tempfile
 import zipfile
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
+from fmu_src.builder import complete_model_description
 from mgsp_core.structure.table import ShakerTable, table_modes
 
 __all__ = ["build_drive", "build_table"]
-
-#: unit name -> its SI base-unit exponents, for the model descriptions' UnitDefinitions
-_BASE_UNITS = {
-    "m": {"m": "1"}, "m/s": {"m": "1", "s": "-1"}, "m/s2": {"m": "1", "s": "-2"},
-    "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "rad/s2": {"rad": "1", "s": "-2"},
-    "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
-    "s": {"s": "1"}, "Hz": {"s": "-1"},
-}
 
 _HERE = Path(__file__).resolve().parent
 TABLE_SLAVE = _HERE / "mgsp_shaker_table_fmu.py"
@@ -44,32 +36,6 @@ def _drive_unit(name: str) -> str:
     return {"frequency": "Hz", "ramp_time": "s"}.get(name, "N")
 
 
-def _complete(xml: bytes, unit_of) -> bytes:
-    """Unit definitions, a unit on every Real variable and ModelStructure/InitialUnknowns."""
-    root = ET.fromstring(xml)
-    variables = root.find("ModelVariables")
-    used = set()
-    for sv in variables:
-        real = sv.find("Real")
-        if real is not None:
-            unit = unit_of(sv.get("name"))
-            real.set("unit", unit)
-            used.add(unit)
-    units = ET.Element("UnitDefinitions")
-    for u in sorted(used):
-        ET.SubElement(ET.SubElement(units, "Unit", name=u), "BaseUnit", **_BASE_UNITS[u])
-    root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
-    structure = root.find("ModelStructure")
-    init = structure.find("InitialUnknowns")
-    if init is None:
-        init = ET.SubElement(structure, "InitialUnknowns")
-    for i, sv in enumerate(variables, start=1):
-        if sv.get("causality") == "output":
-            ET.SubElement(init, "Unknown", index=str(i), dependencies="")
-    ET.indent(root)
-    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
-
-
 def _build(slave: Path, out_dir: Path, name: str, unit_of, project_files=()) -> Path:
     from pythonfmu.builder import FmuBuilder
 
@@ -84,7 +50,7 @@ def _build(slave: Path, out_dir: Path, name: str, unit_of, project_files=()) -> 
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = _complete(data, unit_of)
+                    data = complete_model_description(data, unit_of)
                 dst.writestr(item.filename, data)
         partial.replace(target)
     return target
