@@ -28,8 +28,8 @@ from harness.presets import EXACT_RESOLUTION_HZ, SweepSettings
 from mgsp_core.config import OVERLAP_BOUND
 from mgsp_core.interface import AXES
 
-__all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "half_power_damping",
-           "level_characteristics", "level_table", "peak_amplification",
+__all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "draws_table",
+           "half_power_damping", "level_characteristics", "level_table", "peak_amplification",
            "read_netcdf", "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
            "write_uff58"]
 
@@ -228,6 +228,30 @@ def level_table(ds) -> str:
             rows.append(f"| {LABEL[i]}/{LABEL[i]} | {100 * float(f):g} % | " + " | ".join(cells) + " |")
     rows += ["", f"Level: {ds['level'].attrs.get('long_name', '')}. Each cell: peak |H| (ζ from the peak "
                  "height, 1/(2 |H|); ζ from the half-power band, nan where the steps do not bracket it)."]
+    return "\n".join(rows)
+
+
+def draws_table(ds) -> str:
+    """Markdown: with a ``tolerance_seed`` dimension (Monte Carlo builds), per cross-axis pair
+    of the paper and fill, the median, 90th percentile and largest peak |H| over the draws
+    (first level and other grid values), beside the paper's."""
+    peak, _ = peak_amplification(ds)
+    rest = {g: ds[g].values[0] for g in peak.dims if g not in ("tolerance_seed", "fill", "input", "output")}
+    peak = peak.sel(rest)
+    n = ds.sizes["tolerance_seed"]
+    rows = ["| pair (fig.) | fill | median | 90 % | largest | paper 25 % | paper 93 % |",
+            "|---|---|---|---|---|---|---|"]
+    for i, o in PAPER_PAIRS:
+        if i == o or i not in ds["input"].values:
+            continue
+        for f in ds["fill"].values:
+            p = peak.sel(input=i, output=o, fill=f).values
+            p25, p93 = PAPER_PEAKS[(i, o)]
+            rows.append(f"| {LABEL[o]}/{LABEL[i]} ({PAPER_FIGURE[(i, o)]}) | {100 * float(f):g} % | "
+                        f"{_fmt(float(np.median(p)))} | {_fmt(float(np.quantile(p, 0.9)))} | "
+                        f"{_fmt(float(p.max()))} | {_fmt(p25)} | {_fmt(p93)} |")
+    rows += ["", f"Cross-axis peaks over {n} random builds (`tolerance_seed` 1-{n}) of the tolerances in the "
+                 "settings' FMU parameters; the symmetric design gives none."]
     return "\n".join(rows)
 
 
@@ -474,6 +498,8 @@ def write_all(ds, out_dir) -> dict:
         tables += ["## The damper over level", "", level_table(ds), ""]
     else:
         tables = [summary_table(ds), ""]
+    if "tolerance_seed" in ds.dims and ds.sizes["tolerance_seed"] > 1:
+        tables += ["## Cross-axis peaks over the tolerance draws", "", draws_table(ds), ""]
     text = [f"# Peak amplification: ours ({settings['preset']} preset) beside the paper's", "",
             *tables, f"- Excitation: {ds.attrs['excitation']}.",
             f"- Estimator: {ds.attrs['estimator']}.", f"- Rotational input: {ds.attrs['rotational_input']}.",

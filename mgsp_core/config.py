@@ -375,6 +375,80 @@ class Particles:
         check_range("particles.sleep_fraction", self.sleep_fraction, 0.0, 1.0)
 
 
+def _vector(name: str, value, shape: tuple) -> tuple:
+    """`value` as nested tuples of floats of `shape`, finite; InputError naming `name` else."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        fail(name, value, f"must be an array of numbers of shape {shape}")
+    if a.shape != shape or not np.all(np.isfinite(a)):
+        fail(name, value, f"must be a finite array of shape {shape}")
+    return tuple(map(tuple, a)) if a.ndim == 2 else tuple(float(x) for x in a)
+
+
+@dataclass(frozen=True)
+class Deviations:
+    """How the built isolator departs from the nominal design (defaults: not at all).
+
+    Explicit deviations, plus random ones drawn from `seed` (0 draws none) with the given
+    standard deviations, added to them (:meth:`drawn`). The structural model and the FMU use
+    the deviated legs, joints and payload; the isotropic design solve and the design summary
+    stay nominal.
+    """
+
+    #: each leg's bellows axial stiffness is its group's times this factor [-], (6,), > 0
+    leg_stiffness_factors: tuple = (1.0,) * 6
+    #: displacement of each leg's top and base joint from its nominal position [m], (6, 3)
+    top_joint_offsets_m: tuple = ((0.0, 0.0, 0.0),) * 6
+    base_joint_offsets_m: tuple = ((0.0, 0.0, 0.0),) * 6
+    #: the payload's CM from its nominal position [m], (3,)
+    payload_cm_offset_m: tuple = (0.0, 0.0, 0.0)
+    #: products of inertia added to the payload's inertia tensor, (Ixy, Ixz, Iyz) [kg m^2]
+    payload_inertia_products_kgm2: tuple = (0.0, 0.0, 0.0)
+    #: seed of the random deviations; 0 draws none
+    seed: int = 0
+    #: standard deviation of each leg's stiffness factor [-] (relative)
+    leg_stiffness_std: float = 0.0
+    #: standard deviation of each joint's offset, per axis [m]
+    joint_position_std_m: float = 0.0
+    #: standard deviation of the payload CM's offset, per axis [m]
+    cm_offset_std_m: float = 0.0
+    #: standard deviation of each product of inertia [kg m^2]
+    inertia_product_std_kgm2: float = 0.0
+
+    def __post_init__(self):
+        n = "deviations."
+        factors = _vector(n + "leg_stiffness_factors", self.leg_stiffness_factors, (6,))
+        for i, f in enumerate(factors):
+            check_positive(f"{n}leg_stiffness_factors[{i}]", f)
+        object.__setattr__(self, "leg_stiffness_factors", factors)
+        for name, shape in (("top_joint_offsets_m", (6, 3)), ("base_joint_offsets_m", (6, 3)),
+                            ("payload_cm_offset_m", (3,)), ("payload_inertia_products_kgm2", (3,))):
+            object.__setattr__(self, name, _vector(n + name, getattr(self, name), shape))
+        check_integer(n + "seed", self.seed, 0)
+        for name in ("leg_stiffness_std", "joint_position_std_m", "cm_offset_std_m", "inertia_product_std_kgm2"):
+            check_non_negative(n + name, getattr(self, name))
+
+    def drawn(self) -> "Deviations":
+        """The explicit deviations plus this seed's random draws (normal, in field order: leg
+        factors, top joints, base joints, CM, products), as explicit deviations (seed 0).
+        A stiffness factor drawn at or below 0 is refused."""
+        if self.seed == 0:
+            return dataclasses.replace(self, leg_stiffness_std=0.0, joint_position_std_m=0.0,
+                                       cm_offset_std_m=0.0, inertia_product_std_kgm2=0.0)
+        rng = np.random.default_rng(self.seed)
+        factors = np.array(self.leg_stiffness_factors) * (1.0 + self.leg_stiffness_std * rng.standard_normal(6))
+        if np.any(factors <= 0):
+            fail("deviations.leg_stiffness_std", self.leg_stiffness_std,
+                 f"draws a stiffness factor <= 0 with seed {self.seed}; choose a smaller one")
+        top = np.array(self.top_joint_offsets_m) + self.joint_position_std_m * rng.standard_normal((6, 3))
+        base = np.array(self.base_joint_offsets_m) + self.joint_position_std_m * rng.standard_normal((6, 3))
+        cm = np.array(self.payload_cm_offset_m) + self.cm_offset_std_m * rng.standard_normal(3)
+        products = (np.array(self.payload_inertia_products_kgm2)
+                    + self.inertia_product_std_kgm2 * rng.standard_normal(3))
+        return Deviations(factors, top, base, cm, products)
+
+
 @dataclass(frozen=True)
 class Design:
     """A whole MGSP design. Coordinates: origin at the base platform's centre, z up."""
@@ -387,6 +461,7 @@ class Design:
     structure: Structure = field(default_factory=Structure)
     design: DesignTargets = field(default_factory=DesignTargets)
     particles: Particles = field(default_factory=Particles)
+    deviations: Deviations = field(default_factory=Deviations)
 
     def __post_init__(self):
         rim = self.top_platform.radius_m - 0.5 * self.top_platform.insert_diameter_m
@@ -423,6 +498,7 @@ _SECTIONS = {
     "structure": Structure,
     "design": DesignTargets,
     "particles": Particles,
+    "deviations": Deviations,
 }
 _LEG_PARTS = {"hinge": Hinge, "bellows": Bellows, "connector": Connector}
 

@@ -59,6 +59,11 @@ PARAMETERS = {p.name: p for p in (
     Parameter("structural_damping_ratio", "structure", "damping_ratio", float, "1"),
     Parameter("dem_time_step", "particles", "time_step_s", float, "s"),
     Parameter("sleep_fraction", "particles", "sleep_fraction", float, "1"),
+    Parameter("tolerance_seed", "deviations", "seed", int, "1"),
+    Parameter("leg_stiffness_tolerance", "deviations", "leg_stiffness_std", float, "1"),
+    Parameter("joint_position_tolerance", "deviations", "joint_position_std_m", float, "m"),
+    Parameter("cm_offset_tolerance", "deviations", "cm_offset_std_m", float, "m"),
+    Parameter("inertia_product_tolerance", "deviations", "inertia_product_std_kgm2", float, "kg.m2"),
 )}
 
 #: units of the outputs that are not motions

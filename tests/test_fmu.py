@@ -338,3 +338,38 @@ def test_config_file_parameter(fmu, md, unzip, tmp_path, design, capsys):
     with pytest.raises(FMICallException):
         Slave(fmu, md, unzip, name="missing", config_file=str(tmp_path / "missing.toml"))
     assert "missing.toml" in capsys.readouterr().out
+
+
+def test_deviated_design_fmu_equals_linear_reference(fmu, design):
+    """A built isolator with random deviations (tolerance_seed 3: legs 1 % stiffness, joints
+    0.1 mm, CM 1 mm, products of inertia 1e-3 kg m^2, set as FMU parameters) at zero fill:
+    its Z response and the X/Z cross-axis response it now has equal python-control's
+    model of the same deviated design (amplitude 0.5 %, phase 0.5 deg; zeta = 0.05)."""
+    import dataclasses
+
+    from mgsp_core.structure.modal import reduced_model
+
+    params = {"tolerance_seed": 3, "leg_stiffness_tolerance": 0.01, "joint_position_tolerance": 1e-4,
+              "cm_offset_tolerance": 1e-3, "inertia_product_tolerance": 1e-3, "structural_damping_ratio": 0.05}
+    built = dataclasses.replace(design, structure=dataclasses.replace(design.structure, damping_ratio=0.05),
+                                deviations=dataclasses.replace(design.deviations, seed=3, leg_stiffness_std=0.01,
+                                                               joint_position_std_m=1e-4, cm_offset_std_m=1e-3,
+                                                               inertia_product_std_kgm2=1e-3))
+    f_hz, h = 30.0, 1e-4
+    t, x, v, a = tapered_sine(f_hz, 1e-4, 1.5, h, t_ramp=0.2)
+    sig = np.zeros(t.size, dtype=[("time", float), ("base_z", float), ("base_vz", float), ("base_az", float)])
+    sig["time"], sig["base_z"], sig["base_vz"], sig["base_az"] = t, x, v, a
+    res = simulate_fmu(fmu, stop_time=t[-1], output_interval=h, input=sig, output=["payload_z", "payload_x"],
+                       start_values=params)
+    u = np.zeros((6, t.size))
+    u[2] = x
+    ref = control.forced_response(displacement_system(reduced_model(built)), t, u).outputs
+    window = (t > 0.9) & (t < 1.3)
+    for name, row in (("payload_z", 2), ("payload_x", 0)):
+        amp, ph = fit(t[window], res[name][window], f_hz)
+        amp_ref, ph_ref = fit(t[window], ref[row][window], f_hz)
+        assert amp == pytest.approx(amp_ref, rel=5e-3), name
+        assert math.degrees(abs(ph - ph_ref)) < 0.5, name
+    nominal = control.forced_response(displacement_system(reduced_model(design)), t, u).outputs
+    assert fit(t[window], ref[0][window], f_hz)[0] > 1e3 * np.abs(nominal[0][window]).max(), \
+        "the deviations couple Z into X"

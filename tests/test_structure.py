@@ -228,3 +228,39 @@ def test_leg_response_at_low_and_resonant_frequency(reduced):
     assert z[:, 1] / z[:, 0] == pytest.approx(np.full(6, 4.0), rel=1e-3)
     assert z[:, 2].min() > 1e3 * z[:, 1].max()
     assert np.abs(hinge[..., 2, 2]).max() > 0
+
+
+# ---------------------------------------------------------------- deviations
+
+def test_symmetric_design_keeps_z_and_thetaz_out_of_the_other_axes(reduced):
+    """The nominal design is three-fold symmetric: Z and thetaZ inputs give no X, Y, thetaX or
+    thetaY output, to round-off. Off resonance that is 1e-8 of the direct response; at the
+    suspension modes, six within 0.011 Hz, the eigenvectors' round-off is amplified to about
+    1e-4 of the direct peak (bound 1e-3; one leg 1 % stiffer gives 0.3, see below)."""
+    for f, bound in ((np.array([5.0, 100.0]), 1e-6), (np.arange(29.0, 32.0, 0.002), 1e-3)):
+        h = modal_transmissibility(reduced, f)
+        for i in (2, 5):
+            cross = np.abs(h[[0, 1, 3, 4], i, :]).max()
+            assert cross < bound * np.abs(h[i, i, :]).max(), f"input {i}"
+
+
+def test_deviations_are_drawn_reproducibly_and_couple_the_axes(design):
+    """Seed 0 draws nothing; a seed draws the same deviations every time and another seed
+    others; one leg 1 % stiffer couples Z into X (the peak X/Z grows from round-off to more
+    than 10, the paper's is 98); the isotropic design solve and the summary stay nominal."""
+    from mgsp_core.config import Deviations
+    from mgsp_core.validation import InputError
+
+    base = Deviations(leg_stiffness_std=0.01, joint_position_std_m=1e-4)
+    assert base.drawn() == Deviations()
+    one, again, other = (dataclasses.replace(base, seed=s).drawn() for s in (1, 1, 2))
+    assert one == again and one != other and one.seed == 0
+    stiff = dataclasses.replace(design, deviations=Deviations(leg_stiffness_factors=(1.01, 1, 1, 1, 1, 1)))
+    f = np.arange(29.0, 32.0, 0.002)
+    h_nom = modal_transmissibility(reduced_model(design), f)
+    h = modal_transmissibility(reduced_model(stiff), f)
+    assert np.abs(h_nom[0, 2]).max() < 0.1 and np.abs(h[0, 2]).max() > 10
+    with pytest.raises(InputError, match="deviations.leg_stiffness_factors"):
+        Deviations(leg_stiffness_factors=(1, 1, 1, 1, 1, -1))
+    with pytest.raises(InputError, match="deviations.top_joint_offsets_m"):
+        Deviations(top_joint_offsets_m=((0, 0),) * 6)

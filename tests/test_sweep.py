@@ -457,3 +457,27 @@ def test_envelope_marks_levels_beyond_the_limits(tmp_path):
     assert "§" in high and "beyond the operating envelope" in high
     assert "§" not in text.split("## Level 1e-06")[1].split("## Level 0.001")[0]
     assert figure_data(ds, "z", "z", {"level": 1e-3}).beyond == {0.0}
+
+
+def test_tolerance_draws_give_the_cross_axis_peaks(tmp_path, capsys):
+    """`--draws 3` with a 1 % leg-stiffness tolerance: three builds as a grid dimension, each
+    exact case on its own deviated design; their X/Z peaks (none in the symmetric design) and
+    the table of their distribution in the summary. Without a tolerance, --draws is refused."""
+    out = tmp_path / "mc"
+    args = ["sweep", "--preset", "paper", "--fills", "0", "--inputs", "z", "--frequencies", "5,25,29,31,36,100",
+            "--peak-resolution", "0.1", "--draws", "3", "--set", "leg_stiffness_tolerance=0.01",
+            "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    from harness.results import peak_amplification, read_netcdf
+
+    ds = read_netcdf(out / "transmissibility.nc")
+    assert list(ds["tolerance_seed"].values) == [1, 2, 3]
+    peak, _ = peak_amplification(ds)
+    xz = peak.sel(fill=0.0, input="z", output="x").values
+    assert np.all(xz > 1.0) and len(set(xz.round(6))) == 3, "each build couples Z into X its own way"
+    text = (out / "summary.md").read_text()
+    assert "## Cross-axis peaks over the tolerance draws" in text and "| X/Z (5) | 0 % |" in text
+    capsys.readouterr()
+    bare = [a for a in args if a not in ("--set", "leg_stiffness_tolerance=0.01")]
+    assert main(bare[:-3] + ["--out", str(tmp_path / "none"), "--no-progress"]) == 2
+    assert "--draws = 3: needs a tolerance > 0" in capsys.readouterr().err

@@ -19,11 +19,13 @@ from harness.presets import (
     LEVEL_KINDS,
     PRESETS,
     apply_overrides,
+    fmu_design,
     load_toml,
     parse_assignment,
     preset,
 )
 from mgsp_core.interface import AXES
+from mgsp_core.validation import check_integer, fail
 
 __all__ = ["add_parser", "add_settings_arguments", "run", "settings_from_args"]
 
@@ -91,6 +93,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="results directory (default results/)")
     p.add_argument("--grid", action="append", default=[], metavar="PARAM=V1,V2",
                    help=f"sweep a further FMU parameter ({', '.join(FMU_PARAMETERS)}) (repeatable)")
+    p.add_argument("--draws", type=int,
+                   help="Monte Carlo: N random builds of the design's tolerances (tolerance_seed 1..N as a "
+                        "grid dimension; set them with --set leg_stiffness_tolerance=0.01 etc.)")
     p.add_argument("--dry-run", action="store_true", help="print the settings and cases, run nothing")
     p.set_defaults(func=run)
     return p
@@ -116,9 +121,19 @@ def settings_from_args(args):
     for text in getattr(args, "grid", []):
         k, v = parse_assignment(text)
         grid[k] = v if isinstance(v, list) else (v if not isinstance(v, str) else v.split(","))
+    draws = getattr(args, "draws", None)
+    if draws is not None:
+        check_integer("--draws", draws, 1)
+        grid["tolerance_seed"] = list(range(1, draws + 1))
     if grid:
         direct["grid"] = grid
-    return apply_overrides(s, direct).validated()
+    settings = apply_overrides(s, direct).validated()
+    if draws is not None:
+        d = fmu_design({**settings.parameters, "tolerance_seed": 1}).deviations
+        if not any((d.leg_stiffness_std, d.joint_position_std_m, d.cm_offset_std_m, d.inertia_product_std_kgm2)):
+            fail("--draws", draws, "needs a tolerance > 0 to draw from: e.g. --set leg_stiffness_tolerance=0.01, "
+                                   "joint_position_tolerance, cm_offset_tolerance, inertia_product_tolerance")
+    return settings
 
 
 def run(args) -> int:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mgsp_core.config import Design
-from mgsp_core.structure.geometry import joint_points, leg_vectors, point_map, suspended_body
+from mgsp_core.structure.geometry import built_joint_points, payload_cm, point_map, suspended_body
 
 __all__ = ["Section", "FEModel", "LegMaps", "beam_element", "leg_sections", "build_fe_model", "leg_maps"]
 
@@ -140,11 +140,15 @@ def _slave(offset: np.ndarray) -> np.ndarray:
 
 
 def build_fe_model(design: Design) -> FEModel:
-    """Assemble the MGSP's beam-element model for a design."""
-    top, base = joint_points(design.geometry)
-    axes, lengths = leg_vectors(design.geometry)
-    ref = np.array([0.0, 0.0, design.geometry.height_m + design.payload.cm_height_m])
-    legs = [leg_sections(design, lengths[i], design.geometry.groups[i // 3].axial_stiffness_n_per_m)
+    """Assemble the MGSP's beam-element model for a design, as built (its deviations applied:
+    joints, leg stiffnesses, payload CM and products of inertia)."""
+    top, base = built_joint_points(design)
+    d = top - base
+    lengths = np.linalg.norm(d, axis=1)
+    axes = d / lengths[:, None]
+    ref = payload_cm(design)
+    factors = design.deviations.drawn().leg_stiffness_factors
+    legs = [leg_sections(design, lengths[i], design.geometry.groups[i // 3].axial_stiffness_n_per_m * factors[i])
             for i in range(6)]
     n_s = 6 + 6 * sum(len(secs) - 1 for secs in legs)
     n = n_s + 6

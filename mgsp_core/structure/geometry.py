@@ -13,12 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from mgsp_core.config import Design, Geometry
+from mgsp_core.validation import fail
 
 __all__ = [
     "RigidBody",
     "skew",
     "point_map",
     "joint_points",
+    "built_joint_points",
+    "payload_cm",
     "leg_vectors",
     "leg_axial_stiffness",
     "suspended_body",
@@ -95,11 +98,29 @@ def leg_axial_stiffness(geometry: Geometry) -> np.ndarray:
     return np.repeat([g.axial_stiffness_n_per_m for g in geometry.groups], 3)
 
 
+def built_joint_points(design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """Top and base joint positions (6, 3) [m] of the built isolator: the nominal ones moved by
+    the design's deviations (:meth:`~mgsp_core.config.Deviations.drawn`)."""
+    d = design.deviations.drawn()
+    top, base = joint_points(design.geometry)
+    return top + np.array(d.top_joint_offsets_m), base + np.array(d.base_joint_offsets_m)
+
+
+def payload_cm(design: Design) -> np.ndarray:
+    """The payload's centre of mass (3,) [m] of the built isolator (nominal plus deviation)."""
+    d = design.deviations.drawn()
+    return np.array([0.0, 0.0, design.geometry.height_m + design.payload.cm_height_m]) + d.payload_cm_offset_m
+
+
 def payload_body(design: Design) -> RigidBody:
-    """The payload alone, in global coordinates."""
+    """The payload alone, in global coordinates (its CM and products of inertia deviated)."""
     p = design.payload
-    cm = np.array([0.0, 0.0, design.geometry.height_m + p.cm_height_m])
-    return RigidBody(p.mass_kg, cm, np.array(p.inertia_kgm2))
+    xy, xz, yz = design.deviations.drawn().payload_inertia_products_kgm2
+    inertia = np.array(p.inertia_kgm2) + np.array([[0.0, xy, xz], [xy, 0.0, yz], [xz, yz, 0.0]])
+    if np.min(np.linalg.eigvalsh(inertia)) <= 0.0:
+        fail("deviations.payload_inertia_products_kgm2", [xy, xz, yz],
+             "make the payload's inertia tensor indefinite; choose smaller products")
+    return RigidBody(p.mass_kg, payload_cm(design), inertia)
 
 
 def platform_body(design: Design) -> RigidBody:
