@@ -89,3 +89,23 @@ def test_too_fast_base_motion_refused_without_change(fresh):
         fresh.step(1e-4, inp)
     after = fresh.get_state()
     assert all(np.array_equal(before[k], after[k]) for k in before)
+
+
+def test_locked_bed_is_the_payload_plus_the_bed(design):
+    """The locked-bed design carries the particles as payload: the mass adds up exactly (the
+    represented honeycomb's), the fill is 0, and the Z mode drops as the suspended mass grows,
+    f0 sqrt(M / (M + m_bed)) (0.5 %: the legs' own mass)."""
+    from mgsp_core.particles.bed import bed_from_design, locked_bed_design
+    from mgsp_core.structure.modal import reduced_model
+
+    filled = dataclasses.replace(design, particles=dataclasses.replace(design.particles, fill_fraction=0.25,
+                                                                       representative_cells=7))
+    bed = bed_from_design(filled)
+    locked = locked_bed_design(filled)
+    assert locked.particles.fill_fraction == 0.0
+    assert locked.payload.mass_kg == pytest.approx(design.payload.mass_kg + bed.represented_mass_kg, rel=1e-12)
+    m0 = suspended_body(design).mass_kg
+    f_z = reduced_model(locked).frequencies_hz
+    f0 = reduced_model(design).frequencies_hz[2]
+    expect = f0 * np.sqrt(m0 / (m0 + bed.represented_mass_kg))
+    assert np.min(np.abs(f_z[:6] - expect)) < 5e-3 * expect

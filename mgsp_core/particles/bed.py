@@ -323,6 +323,22 @@ class ParticleBed:
         counts = np.diff(self.arrays.cell_start)
         return float(np.dot(self.weights, counts) * self.prm[dk.P_M])
 
+    def rigid_body(self):
+        """The represented particle load as one rigid body at rest (weights applied): mass
+        [kg], CM (3,) [m] and inertia about it (3, 3) [kg m^2], global coordinates (each
+        particle a point mass plus its own rotary inertia)."""
+        from mgsp_core.structure.geometry import RigidBody
+
+        counts = np.diff(self.arrays.cell_start)
+        w = np.repeat(self.weights, counts) * self.prm[dk.P_M]  # (N,) each particle's share [kg]
+        x = np.repeat(self.geom.cell_pos, counts, axis=0) + self.arrays.x
+        mass = float(w.sum())
+        cm = (w[:, None] * x).sum(axis=0) / mass
+        r = x - cm
+        inertia = (np.eye(3) * (w * (r * r).sum(axis=1)).sum() - (w[:, None] * r).T @ r
+                   + np.eye(3) * self.prm[dk.P_I] * np.dot(self.weights, counts))
+        return RigidBody(mass, cm, inertia)
+
     # --- stepping ----------------------------------------------------------------------
     def step_args(self, p_ref_m):
         """``(bed, geom, prm, p_ref)``: the first four arguments of ``dem_step``."""
@@ -442,6 +458,25 @@ def bed_from_design(design: Design, fill: float | None = None,
     return build_bed(p, design.top_platform, layout.centres_m[idx], w,
                      layout.orientation_rad[idx], origin, design.structure.gravity_m_s2,
                      impact_speed_m_s)
+
+
+def locked_bed_design(design: Design) -> Design:
+    """The design with its particle bed locked: the settled particles of its fill, rigidly
+    fixed to the top platform, added to the payload (mass, CM height, inertia about the new
+    CM) and the fill set to 0, so that the structural model and the linear reference give the
+    bed-as-added-mass regime exactly (the design's deviations still apply on top). The bed's
+    CM lies off the axis by the packings' scatter (0.36 mm at 25 % fill with every cell,
+    0.1 mm or less above), which the payload's axisymmetric CM leaves out."""
+    from mgsp_core.structure.geometry import RigidBody
+
+    p = design.payload
+    nominal = RigidBody(p.mass_kg, np.array([0.0, 0.0, design.geometry.height_m + p.cm_height_m]),
+                        np.array(p.inertia_kgm2))
+    total = nominal + bed_from_design(design).rigid_body()
+    payload = dataclasses.replace(p, mass_kg=total.mass_kg, inertia_kgm2=tuple(map(tuple, total.inertia_kgm2)),
+                                  cm_height_m=float(total.cm_m[2] - design.geometry.height_m))
+    return dataclasses.replace(design, payload=payload,
+                               particles=dataclasses.replace(design.particles, fill_fraction=0.0))
 
 
 def patch_bed(design: Design, n_cells: int, fill: float | None = None,
