@@ -264,3 +264,22 @@ def test_deviations_are_drawn_reproducibly_and_couple_the_axes(design):
         Deviations(leg_stiffness_factors=(1, 1, 1, 1, 1, -1))
     with pytest.raises(InputError, match="deviations.top_joint_offsets_m"):
         Deviations(top_joint_offsets_m=((0, 0),) * 6)
+
+
+def test_free_base_axis(design, reduced):
+    """The paper's thetaX test left the base's Z free. In the symmetric design Z and thetaX do
+    not couple, so freeing Z changes nothing (to the round-off at the modes); in a built one
+    it does, and the static thetaX transmissibility stays 1 (the base floats rigidly)."""
+    from mgsp_core.config import Deviations
+    from mgsp_core.structure.linear import free_base_transmissibility, transmissibility
+
+    f = np.array([1e-3, 10.0, 29.0, 30.43, 31.0, 100.0])
+    held = transmissibility(reduced, f)[:, 3]
+    free = free_base_transmissibility(reduced, f, (2,))[:, 3]
+    assert np.abs(free - held).max() < 1e-5 * np.abs(held).max()
+    built = dataclasses.replace(design, deviations=Deviations(seed=1, leg_stiffness_std=0.01, cm_offset_std_m=1e-3))
+    rm = reduced_model(built)
+    free = free_base_transmissibility(rm, f, (2,))[:, 3]
+    assert abs(free[3, 0]) == pytest.approx(1.0, abs=1e-6)
+    assert np.abs(free - transmissibility(rm, f)[:, 3]).max() > 1.0
+    assert np.isnan(free_base_transmissibility(rm, f, (2,))[:, 2]).all()

@@ -34,6 +34,7 @@ __all__ = [
     "base_motion_system",
     "coupled_system",
     "displacement_system",
+    "free_base_transmissibility",
     "frequency_response",
     "isolator_system",
     "leg_transmissibility",
@@ -156,6 +157,26 @@ def coupled_system(rm: ReducedModel, tm: TableModes) -> control.StateSpace:
     loop = control.feedback(both, q, sign=+1)
     return control.ss(loop.A, loop.B[:, 24:], loop.C, loop.D[:, 24:], inputs=list(DRIVE_FORCE),
                       outputs=list(PAYLOAD_OUTPUTS + REACTION_OUTPUTS + TABLE_MOTION))
+
+
+def free_base_transmissibility(rm: ReducedModel, f_hz: np.ndarray, free: tuple) -> np.ndarray:
+    """Payload CM response per unit base displacement (6, 6, n_f) with the base axes `free`
+    (indices into :data:`AXES`) left free instead of held: a massless base that the isolator's
+    reaction cannot push along them (its force or moment there is zero), as the paper's test
+    left the base's Z translation free for its thetaX input. Columns of free axes are nan."""
+    w = 2.0 * math.pi * np.asarray(f_hz, float)
+    free = list(free)
+    held = [k for k in range(6) if k not in free]
+    g = frequency_response(isolator_system(rm), f_hz)  # (24, 18, n_f)
+    # displacement input: the velocity and acceleration columns times j w and -w^2
+    g = g[:, :6] + 1j * w * g[:, 6:12] + (-(w**2)) * g[:, 12:18]
+    payload, reaction = g[:6], g[18:24]
+    out = np.full((6, 6, w.size), np.nan + 0j)
+    for k in range(w.size):
+        # the free axes move so that the reaction along them vanishes: R_ff x_f = -R_fh x_h
+        x_f = -np.linalg.solve(reaction[np.ix_(free, free, [k])][..., 0], reaction[np.ix_(free, held, [k])][..., 0])
+        out[:, held, k] = payload[:, held, k] + payload[:, free, k] @ x_f
+    return out
 
 
 def frequency_response(sys: control.StateSpace, f_hz: np.ndarray) -> np.ndarray:
