@@ -3,6 +3,9 @@ tapered sine inputs and a sine fit."""
 
 import dataclasses
 import math
+import shutil
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -64,3 +67,16 @@ def central_difference(values, dt):
 def second_difference(values, dt):
     """Second-order central second difference of samples, shape (n - 2,)."""
     return (values[2:] - 2.0 * values[1:-1] + values[:-2]) / dt**2
+
+
+def compile_c_host(out_dir) -> Path:
+    """The C master tests/c_host/mgsp_host.c compiled into out_dir (fmpy's FMI headers)."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.fail("gcc is needed for the C-host test")
+    import fmpy
+
+    exe = Path(out_dir) / "mgsp_host"
+    subprocess.run([gcc, "-O1", "-o", str(exe), str(Path(__file__).parent / "c_host" / "mgsp_host.c"),
+                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-ldl", "-lm"], check=True)
+    return exe

@@ -3,7 +3,6 @@ and equivalence with the linear reference at zero fill."""
 
 import math
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -13,7 +12,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
-from conftest import fit, tapered_sine
+from conftest import compile_c_host, fit, tapered_sine
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
@@ -274,14 +273,7 @@ def test_libcosim_master(fmu, md, unzip):
 
 
 def test_c_host(fmu, md, unzip, tmp_path):
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.fail("gcc is needed for the C-host test")
-    import fmpy
-
-    exe = tmp_path / "mgsp_host"
-    subprocess.run([gcc, "-O1", "-o", str(exe), str(ROOT / "tests" / "c_host" / "mgsp_host.c"),
-                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-ldl", "-lm"], check=True)
+    exe = compile_c_host(tmp_path)
     libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
     env = dict(os.environ, LD_PRELOAD=str(libpython),
                PYTHONPATH=os.pathsep.join(p for p in sys.path if p and Path(p).is_dir()))

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import compile_c_host
 from fmpy import extract, read_model_description
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,14 +91,7 @@ def test_self_contained_fmu_runs_with_particles_in_bare_hosts(bundled_dir, fmpy_
     assert "MGSP.fmu" not in err, err
     assert res["dissipated_energy"] > 0.0 and res["max_contacts"] > 0, "particles dissipate and touch"
 
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.fail("gcc is needed for the C-host test")
-    import fmpy
-
-    exe = tmp_path / "mgsp_host"
-    subprocess.run([gcc, "-O1", "-o", str(exe), str(ROOT / "tests" / "c_host" / "mgsp_host.c"),
-                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-ldl", "-lm"], check=True)
+    exe = compile_c_host(tmp_path)
     stdlib = Path(sysconfig.get_paths()["stdlib"])
     home = tmp_path / "home"
     (home / "lib" / stdlib.name).mkdir(parents=True)
