@@ -339,8 +339,8 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
                     "model, not an elastic state of the real isolator; lower the level.")
     if overlapping:
         rows.append(f"¶ a contact overlap in this case passed {100 * OVERLAP_BOUND:g} % of the particle radius "
-                    f"(`max_overlap_ratio`), beyond Hertz's small-strain range: the particle modulus is too "
-                    f"soft for these impacts.")
+                    f"(`max_overlap_ratio`), beyond the range where the softened Hertz contact is trusted: "
+                    f"the particle modulus is too soft for these impacts.")
     if "step_settled" in ds:
         steps, has = ds["step_settled"].sel(sel), _measured(ds).sel(sel)
         for f in fills:

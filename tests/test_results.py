@@ -185,8 +185,8 @@ def test_summary_table_beside_paper(ds, grid_point):
 
 
 def test_summary_table_marks_cases_past_the_envelope_and_the_overlap_bound(ds):
-    """A case beyond the envelope carries §, one whose contacts overlapped past 1 % of the
-    radius carries ¶, each with its note; an unmarked dataset has neither."""
+    """A case beyond the envelope carries §, one whose contacts overlapped past the bound (5 %
+    of the radius) carries ¶, each with its note; an unmarked dataset has neither."""
     from mgsp_core.config import OVERLAP_BOUND
 
     marked = ds.copy()
@@ -197,7 +197,7 @@ def test_summary_table_marks_cases_past_the_envelope_and_the_overlap_bound(ds):
     text = summary_table(marked)
     xx = next(line for line in text.splitlines() if line.startswith("| X/X (6)")).split("|")
     assert xx[4].strip().endswith("§") and xx[6].strip().endswith("¶") and "§" not in xx[3]
-    assert "beyond the operating envelope" in text and "beyond Hertz's small-strain range" in text
+    assert "beyond the operating envelope" in text and "where the softened Hertz contact is trusted" in text
     plain = summary_table(ds)
     assert "§" not in plain and "¶" not in plain
 
