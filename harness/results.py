@@ -29,7 +29,7 @@ from mgsp_core.config import OVERLAP_BOUND
 from mgsp_core.interface import AXES
 
 __all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "draws_table",
-           "half_power_damping", "level_characteristics", "level_table", "peak_amplification",
+           "half_power_damping", "level_characteristics", "modal_table", "with_modal_parameters", "level_table", "peak_amplification",
            "read_netcdf", "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
            "write_uff58"]
 
@@ -211,6 +211,62 @@ def level_characteristics(ds):
     top = peak.sel(output=own).drop_vars("output")
     return xr.Dataset({"peak": top, "peak_frequency_hz": f_peak.sel(output=own).drop_vars("output"),
                        "zeta_peak": 0.5 / top, "zeta_half_power": zeta_hp})
+
+
+def with_modal_parameters(ds):
+    """`ds` with the natural frequency [Hz] and damping ratio [-] of the largest peak of each
+    case's direct FRF (the input's own output) from sdypy-EMA's LSCF poles
+    (:func:`harness.frf.modal_parameters` over the whole band; on a single mode it recovers
+    zeta to 0.5 %, while a band cut to where |H| exceeds a tenth of the peak was 10 % off),
+    as ``modal_frequency_hz`` and ``modal_damping_ratio`` (dims of the cases; nan where LSCF
+    finds no stable pole near the peak, or the peak is at the band's edge). Only
+    for an evenly spaced frequency axis (a swept sine's bins; LSCF needs one); a stepped
+    sine's Dataset is returned unchanged."""
+    import xarray as xr
+
+    from harness.frf import modal_parameters
+
+    f = ds["frequency"].values
+    if f.size < 8 or not np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0):
+        return ds
+    own = xr.DataArray(ds["input"].values, dims="input")
+    h = ds["H"].sel(output=own).drop_vars("output")
+
+    def fit(hk):
+        k = int(np.argmax(np.abs(hk)))
+        if not 0 < k < f.size - 1:  # the peak at the band's edge: no mode inside
+            return np.nan, np.nan
+        try:
+            mp = modal_parameters(f, hk, [f[k]], f[0], f[-1])
+        except (ValueError, IndexError, np.linalg.LinAlgError):  # no stable pole near the peak
+            return np.nan, np.nan
+        return float(mp.natural_frequency[0]), float(mp.damping_ratio[0])
+
+    fn, zeta = xr.apply_ufunc(fit, h, input_core_dims=[["frequency"]], output_core_dims=[[], []],
+                              vectorize=True)
+    out = ds.copy()
+    out["modal_frequency_hz"] = fn.assign_attrs(units="Hz", long_name="LSCF natural frequency of the largest "
+                                                                      "peak of the direct FRF")
+    out["modal_damping_ratio"] = zeta.assign_attrs(units="1", long_name="LSCF damping ratio of that peak")
+    return out
+
+
+def modal_table(ds) -> str:
+    """Markdown: per input's own pair and fill, the LSCF natural frequency and damping ratio of
+    the largest peak (:func:`with_modal_parameters`) beside the peak height's 1/(2 |H|)."""
+    peak, _ = peak_amplification(ds)
+    rest = {g: ds[g].values[0] for g in ds["modal_damping_ratio"].dims if g not in ("fill", "input")}
+    rows = ["| pair | " + " | ".join(f"{100 * float(f):g} %" for f in ds["fill"].values) + " |",
+            "|---|" + "---|" * ds.sizes["fill"]]
+    for i in ds["input"].values:
+        cells = []
+        for f in ds["fill"].values:
+            fn = float(ds["modal_frequency_hz"].sel(input=i, fill=f, **rest))
+            z = float(ds["modal_damping_ratio"].sel(input=i, fill=f, **rest))
+            p = float(peak.sel(input=i, output=i, fill=f, **rest))
+            cells.append(f"{fn:.2f} Hz, ζ {z:.3g} (1/(2|H|) {0.5 / p:.3g})" if np.isfinite(z) else "n/a")
+        rows.append(f"| {LABEL[i]}/{LABEL[i]} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
 
 
 def level_table(ds) -> str:
@@ -498,6 +554,8 @@ def write_all(ds, out_dir) -> dict:
         tables += ["## The damper over level", "", level_table(ds), ""]
     else:
         tables = [summary_table(ds), ""]
+    if "modal_damping_ratio" in ds:
+        tables += ["## Modal parameters of the direct peaks (LSCF)", "", modal_table(ds), ""]
     if "tolerance_seed" in ds.dims and ds.sizes["tolerance_seed"] > 1:
         tables += ["## Cross-axis peaks over the tolerance draws", "", draws_table(ds), ""]
     text = [f"# Peak amplification: ours ({settings['preset']} preset) beside the paper's", "",

@@ -148,7 +148,7 @@ def run(args) -> int:
             print(c.name())
         return 0
     from harness.figures import paper_figures
-    from harness.results import assemble, write_all
+    from harness.results import assemble, with_modal_parameters, write_all
     from harness.sweep import run_sweep
 
     out = Path(args.out)
@@ -156,7 +156,7 @@ def run(args) -> int:
     print(f"mgsp sweep: {len(grid)} cases ({settings.preset} preset) -> {out}/", file=sys.stderr)
     results = run_sweep(settings, out, scheduler=args.scheduler, cache_dir=args.cache,
                         progress=not args.no_progress)
-    ds = assemble(results, settings)
+    ds = with_modal_parameters(assemble(results, settings))
     paths = write_all(ds, out)
     figs = paper_figures(ds, out / "figures")
     print(paths["table"].read_text())
