@@ -37,9 +37,8 @@ neighbours (exact for a lightly damped mode near its resonance) lies that close 
 at the vertex where it lies on the wider side, else halfway; until each such peak's step
 has measured neighbours within `resolution_hz` on both sides, so that the peak lies within
 `resolution_hz` of it (for a peak with one maximum between its neighbours), or the
-refinement budget is spent. The
-refinement steps are run as soon as a peak is bracketed, so the frequency glides back only
-across the peak. :func:`refined_frequencies` applies the same rule to a response known at
+refinement budget is spent. The refinement steps are run as soon as a peak is bracketed,
+so the frequency glides back only across the peak. :func:`refined_frequencies` applies the same rule to a response known at
 any frequency (the linear model). Steps are returned in ascending frequency.
 
 The system is any callable ``advance(u) -> y``: `u` (3, m) are the base displacement,
