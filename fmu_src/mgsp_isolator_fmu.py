@@ -145,6 +145,7 @@ from mgsp_core.config import default_design  # noqa: E402
 from mgsp_core.interface import (  # noqa: E402
     BASE_INPUTS,
     CONFIG_FILE,
+    ENERGY_OUTPUTS,
     LEG_OUTPUTS,
     PARAMETERS,
     PAYLOAD_OUTPUTS,
@@ -192,6 +193,9 @@ class MGSP(Fmi2Slave):
                                     getter=lambda: self._sim.particle_dissipation() if self._sim else 0.0))
         self.register_variable(Real("particle_kinetic_energy", causality=Fmi2Causality.output,
                                     getter=lambda: self._sim.particle_kinetic_energy() if self._sim else 0.0))
+        for name, energy in ENERGY_OUTPUTS.items():  # for a master's interface energy balance
+            self.register_variable(Real(name, causality=Fmi2Causality.output,
+                                        getter=lambda energy=energy: energy(self._sim) if self._sim else 0.0))
         self._legs = np.zeros(len(LEG_OUTPUTS))
         for k, n in enumerate(LEG_OUTPUTS):
             self.register_variable(Real(n, causality=Fmi2Causality.output,

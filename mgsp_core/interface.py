@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from mgsp_core.config import Design, default_design, load_design
 from mgsp_core.validation import InputError
 
-__all__ = ["AXES", "BASE_INPUTS", "PAYLOAD_OUTPUTS", "REACTION_OUTPUTS", "LEG_OUTPUTS", "Parameter", "PARAMETERS",
+__all__ = ["AXES", "BASE_INPUTS", "PAYLOAD_OUTPUTS", "REACTION_OUTPUTS", "LEG_OUTPUTS", "ENERGY_OUTPUTS",
+           "Parameter", "PARAMETERS",
            "CONFIG_FILE", "unit_of", "design_from_parameters"]
 
 #: names of the six DOFs, in order: translations [m] then small rotations [rad]
@@ -30,6 +31,14 @@ REACTION_OUTPUTS = ("base_fx", "base_fy", "base_fz", "base_mx", "base_my", "base
 #: FMU outputs: what the legs endure, from equilibrium: the six bellows' elongations and the
 #: largest bending rotation across a flexural hinge (7 names)
 LEG_OUTPUTS = tuple(f"leg_stroke_{i}" for i in range(1, 7)) + ("flexure_rotation_max",)
+#: FMU outputs for a master's energy balance (name -> the CoupledSimulator's value) [J]: the
+#: structure's kinetic (absolute) plus strain energy, its modal damping's dissipation since
+#: initialisation, the particles' kinetic, gravitational and contact-elastic energy
+ENERGY_OUTPUTS = {
+    "structure_energy": lambda sim: sim.structure_energy(),
+    "structural_dissipated_energy": lambda sim: sim.structural_dissipation(),
+    "particle_energy": lambda sim: sim.particle_energy(),
+}
 #: the FMU parameter that names a design TOML file (empty: the built-in design)
 CONFIG_FILE = "config_file"
 
@@ -69,7 +78,8 @@ PARAMETERS = {p.name: p for p in (
 #: units of the outputs that are not motions
 _OTHER_UNITS = {"base_fx": "N", "base_fy": "N", "base_fz": "N", "base_mx": "N.m", "base_my": "N.m",
                 "base_mz": "N.m", "particle_dissipated_energy": "J", "particle_kinetic_energy": "J",
-                **dict.fromkeys(LEG_OUTPUTS[:6], "m"), "flexure_rotation_max": "rad", "particle_overlap_max": "1"}
+                **dict.fromkeys(LEG_OUTPUTS[:6], "m"), "flexure_rotation_max": "rad", "particle_overlap_max": "1",
+                **dict.fromkeys(ENERGY_OUTPUTS, "J")}
 
 
 def unit_of(name: str) -> str:

@@ -365,3 +365,25 @@ def test_deviated_design_fmu_equals_linear_reference(fmu, design):
     nominal = control.forced_response(displacement_system(reduced_model(design)), t, u).outputs
     assert fit(t[window], ref[0][window], f_hz)[0] > 1e3 * np.abs(nominal[0][window]).max(), \
         "the deviations couple Z into X"
+
+
+def test_interface_energy_balance_from_the_fmu_outputs(fmu, design):
+    """At zero fill a master can close the interface balance from the FMU's outputs alone: the
+    work the base does, -integral of (reaction . base velocity), equals the change of
+    `structure_energy` plus `structural_dissipated_energy` (1e-3 of the work; trapezoidal
+    power at a 5e-5 s step; zeta = 0.02 so that both terms count)."""
+    h, f_hz = 5e-5, 30.0
+    t, x, v, a = tapered_sine(f_hz, 1e-4, 0.5, h, t_ramp=0.1)
+    names = ("base_x", "base_vx", "base_ax", "base_rx", "base_vrx", "base_arx")
+    sig = np.zeros(t.size, dtype=[("time", float)] + [(n, float) for n in names])
+    sig["time"] = t
+    sig["base_x"], sig["base_vx"], sig["base_ax"] = x, v, a
+    sig["base_rx"], sig["base_vrx"], sig["base_arx"] = 3 * x, 3 * v, 3 * a
+    res = simulate_fmu(fmu, stop_time=t[-1], output_interval=h, input=sig,
+                       start_values={"structural_damping_ratio": 0.02},
+                       output=["base_fx", "base_mx", "structure_energy", "structural_dissipated_energy"])
+    power = -(res["base_fx"] * v + res["base_mx"] * 3 * v)
+    work = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(res["time"])))
+    stored = res["structure_energy"][-1] - res["structure_energy"][0] + res["structural_dissipated_energy"][-1]
+    assert res["structural_dissipated_energy"][-1] > 0.1 * abs(work)
+    assert stored == pytest.approx(work, rel=1e-3)

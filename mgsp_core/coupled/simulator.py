@@ -251,6 +251,10 @@ class CoupledSimulator:
         """Kinetic, gravitational and contact-elastic energy of the particles [J] (0 without)."""
         return self.bed.energy()["total_j"] if self.bed is not None else 0.0
 
+    def structural_dissipation(self) -> float:
+        """Energy dissipated by the structure's modal damping since initialisation [J]."""
+        return float(self.ledger[ck.L_DISS_STRUCT])
+
     def particle_dissipation(self) -> float:
         """Energy dissipated in the particle contacts since initialisation [J]."""
         return float(self.dem_acc[dk.A_DN] + self.dem_acc[dk.A_DT] + self.dem_acc[dk.A_DR])
@@ -277,7 +281,7 @@ class CoupledSimulator:
         d_part = self.particle_dissipation()
         led = {
             "work_base_j": float(self.ledger[ck.L_WORK_BASE]),
-            "structural_dissipation_j": float(self.ledger[ck.L_DISS_STRUCT]),
+            "structural_dissipation_j": self.structural_dissipation(),
             "particle_dissipation_j": d_part,
             "particle_dissipation_normal_j": float(self.dem_acc[dk.A_DN]),
             "particle_dissipation_tangential_j": float(self.dem_acc[dk.A_DT]),
