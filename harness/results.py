@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -218,8 +219,8 @@ def with_modal_parameters(ds):
     case's direct FRF (the input's own output) from sdypy-EMA's LSCF poles
     (:func:`harness.frf.modal_parameters` over the whole band; on a single mode it recovers
     zeta to 0.5 %, while a band cut to where |H| exceeds a tenth of the peak was 10 % off),
-    as ``modal_frequency_hz`` and ``modal_damping_ratio`` (dims of the cases; nan where LSCF
-    finds no stable pole near the peak, or the peak is at the band's edge). Only
+    as ``modal_frequency_hz`` and ``modal_damping_ratio`` (dims of the cases; nan, with a
+    warning, where LSCF fails, and where the peak is at the band's edge). Only
     for an evenly spaced frequency axis (a swept sine's bins; LSCF needs one); a stepped
     sine's Dataset is returned unchanged."""
     import xarray as xr
@@ -238,7 +239,9 @@ def with_modal_parameters(ds):
             return np.nan, np.nan
         try:
             mp = modal_parameters(f, hk, [f[k]], f[0], f[-1])
-        except (ValueError, IndexError, np.linalg.LinAlgError):  # no stable pole near the peak
+        except Exception as exc:  # noqa: BLE001 -- an optional post-process never loses a sweep
+            warnings.warn(f"LSCF found no pole near the peak at {f[k]:.4g} Hz ({type(exc).__name__}: {exc}); "
+                          f"modal parameters left nan", stacklevel=2)
             return np.nan, np.nan
         return float(mp.natural_frequency[0]), float(mp.damping_ratio[0])
 
