@@ -16,7 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from mgsp_core.config import Design
-from mgsp_core.structure.geometry import built_joint_points, payload_cm, point_map, suspended_body
+from mgsp_core.structure.geometry import (
+    built_joint_points,
+    legs_between,
+    payload_cm,
+    point_map,
+    suspended_body,
+)
 
 __all__ = ["Section", "FEModel", "LegMaps", "beam_element", "leg_sections", "build_fe_model", "leg_maps"]
 
@@ -143,9 +149,7 @@ def build_fe_model(design: Design) -> FEModel:
     """Assemble the MGSP's beam-element model for a design, as built (its deviations applied:
     joints, leg stiffnesses, payload CM and products of inertia)."""
     top, base = built_joint_points(design)
-    d = top - base
-    lengths = np.linalg.norm(d, axis=1)
-    axes = d / lengths[:, None]
+    axes, lengths = legs_between(top, base)
     ref = payload_cm(design)
     factors = design.deviations.drawn().leg_stiffness_factors
     legs = [leg_sections(design, lengths[i], design.geometry.groups[i // 3].axial_stiffness_n_per_m * factors[i])

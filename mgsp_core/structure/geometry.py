@@ -23,6 +23,7 @@ __all__ = [
     "built_joint_points",
     "payload_cm",
     "leg_vectors",
+    "legs_between",
     "leg_axial_stiffness",
     "suspended_body",
     "payload_body",
@@ -86,8 +87,12 @@ def joint_points(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
 
 
 def leg_vectors(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
-    """Unit leg axes base -> top (6, 3) and leg lengths (6,) [m]."""
-    top, base = joint_points(geometry)
+    """Unit leg axes base -> top (6, 3) and leg lengths (6,) [m] of the nominal joints."""
+    return legs_between(*joint_points(geometry))
+
+
+def legs_between(top: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit leg axes base -> top (6, 3) and leg lengths (6,) [m] between joints (6, 3) [m]."""
     d = top - base
     length = np.linalg.norm(d, axis=1)
     return d / length[:, None], length

@@ -52,22 +52,26 @@ TABLE_WRENCH = ("interface_fx", "interface_fy", "interface_fz", "interface_mx", 
 DRIVE_FORCE = ("drive_fx", "drive_fy", "drive_fz")
 
 
+def _modal_gain(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
+    """(n, n_f) modal coordinate per unit participation-weighted base displacement,
+    w^2 / (Omega^2 - w^2 + 2 j zeta Omega w)."""
+    w = 2.0 * math.pi * np.asarray(f_hz, float)
+    om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
+    return w**2 / (om**2 - w**2 + 2j * z * om * w)
+
+
 def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
     """Direct modal sum of the displacement transmissibility (6, 6, n_f), payload CM / base:
     R_top + Phi_top diag(w^2 / (Omega^2 - w^2 + 2 j zeta Omega w)) L."""
-    w = 2.0 * math.pi * np.asarray(f_hz, float)
-    om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
-    g = w**2 / (om**2 - w**2 + 2j * z * om * w)  # (n, n_f)
-    return rm.rigid_top[:, :, None] + np.einsum("im,mf,mj->ijf", rm.phi_top, g, rm.participation)
+    return rm.rigid_top[:, :, None] + np.einsum("im,mf,mj->ijf", rm.phi_top, _modal_gain(rm, f_hz),
+                                                rm.participation)
 
 
 def leg_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """What the legs endure per unit base displacement, by the same modal sum: the bellows'
     elongations (6, 6, n_f) [m per m or rad] and the bending rotation across each flexural
     hinge (12, 3, 6, n_f) [rad per m or rad] (see :class:`ReducedModel`)."""
-    w = 2.0 * math.pi * np.asarray(f_hz, float)
-    om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
-    g = w**2 / (om**2 - w**2 + 2j * z * om * w)  # (n, n_f)
+    g = _modal_gain(rm, f_hz)
     stroke = rm.stroke_rigid[:, :, None] + np.einsum("im,mf,mj->ijf", rm.stroke_modal, g, rm.participation)
     hinge = rm.hinge_rigid[..., None] + np.einsum("ham,mf,mj->hajf", rm.hinge_modal, g, rm.participation)
     return stroke, hinge
