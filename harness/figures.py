@@ -194,13 +194,13 @@ def level_figures(ds, out_dir: str | Path) -> list[Path]:
     (``family_<in>_fill<%>.png``), and per direct pair the characteristic curves, peak
     ``|H|`` and the equivalent damping ratios against level, one curve per fill
     (``level_<in>.png``); returns the PNG paths."""
-    from harness.results import level_characteristics
+    from harness.results import first_of_other_dims, level_characteristics
 
     plt = _pyplot()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ch = level_characteristics(ds)
-    rest = {g: ds[g].values[0] for g in ch["peak"].dims if g not in ("level", "fill", "input")}
+    rest = first_of_other_dims(ch["peak"], ("level", "fill", "input"))
     unit = ds["level"].attrs.get("long_name", "level")
     f = ds["frequency"].values
     paths = []

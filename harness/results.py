@@ -166,6 +166,18 @@ def peak_amplification(ds):
     return mag.max("frequency"), mag.idxmax("frequency")
 
 
+def _direct(da):
+    """`da` at each input's own output (Z/Z for a Z input): the ``output`` dimension dropped."""
+    import xarray as xr
+
+    return da.sel(output=xr.DataArray(da["input"].values, dims="input")).drop_vars("output")
+
+
+def first_of_other_dims(da, keep) -> dict:
+    """The first value of each dimension of `da` not in `keep` (the tables show one point)."""
+    return {g: da[g].values[0] for g in da.dims if g not in keep}
+
+
 def half_power_damping(frequency, magnitude):
     """Damping ratio from the half-power band of the largest peak of ``|H|`` [-]: the
     frequencies where ``|H|`` falls to peak / sqrt(2) on either side (linear interpolation
@@ -205,13 +217,11 @@ def level_characteristics(ds):
     import xarray as xr
 
     peak, f_peak = peak_amplification(ds)
-    own = xr.DataArray(ds["input"].values, dims="input")  # the diagonal: each input's own output
-    h = np.abs(ds["H"]).sel(output=own).drop_vars("output")
-    zeta_hp = xr.apply_ufunc(lambda m: half_power_damping(ds["frequency"].values, m), h,
+    zeta_hp = xr.apply_ufunc(lambda m: half_power_damping(ds["frequency"].values, m), _direct(np.abs(ds["H"])),
                              input_core_dims=[["frequency"]], vectorize=True)
-    top = peak.sel(output=own).drop_vars("output")
-    return xr.Dataset({"peak": top, "peak_frequency_hz": f_peak.sel(output=own).drop_vars("output"),
-                       "zeta_peak": 0.5 / top, "zeta_half_power": zeta_hp})
+    top = _direct(peak)
+    return xr.Dataset({"peak": top, "peak_frequency_hz": _direct(f_peak), "zeta_peak": 0.5 / top,
+                       "zeta_half_power": zeta_hp})
 
 
 def with_modal_parameters(ds):
@@ -230,8 +240,7 @@ def with_modal_parameters(ds):
     f = ds["frequency"].values
     if f.size < 8 or not np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0):
         return ds
-    own = xr.DataArray(ds["input"].values, dims="input")
-    h = ds["H"].sel(output=own).drop_vars("output")
+    h = _direct(ds["H"])
 
     def fit(hk):
         k = int(np.argmax(np.abs(hk)))
@@ -258,7 +267,7 @@ def modal_table(ds) -> str:
     """Markdown: per input's own pair and fill, the LSCF natural frequency and damping ratio of
     the largest peak (:func:`with_modal_parameters`) beside the peak height's 1/(2 |H|)."""
     peak, _ = peak_amplification(ds)
-    rest = {g: ds[g].values[0] for g in ds["modal_damping_ratio"].dims if g not in ("fill", "input")}
+    rest = first_of_other_dims(ds["modal_damping_ratio"], ("fill", "input"))
     rows = ["| pair | " + " | ".join(f"{100 * float(f):g} %" for f in ds["fill"].values) + " |",
             "|---|" + "---|" * ds.sizes["fill"]]
     for i in ds["input"].values:
@@ -278,7 +287,7 @@ def level_table(ds) -> str:
     levels = [float(v) for v in ds["level"].values]
     head = ["pair", "fill"] + [f"level {v:g}" for v in levels]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    rest = {g: ch[g].values[0] for g in ch["peak"].dims if g not in ("level", "fill", "input")}
+    rest = first_of_other_dims(ch["peak"], ("level", "fill", "input"))
     for i in ch["input"].values:
         for f in ch["fill"].values:
             c = ch.sel(input=i, fill=f, **rest)
@@ -295,8 +304,7 @@ def draws_table(ds) -> str:
     of the paper and fill, the median, 90th percentile and largest peak |H| over the draws
     (first level and other grid values), beside the paper's."""
     peak, _ = peak_amplification(ds)
-    rest = {g: ds[g].values[0] for g in peak.dims if g not in ("tolerance_seed", "fill", "input", "output")}
-    peak = peak.sel(rest)
+    peak = peak.sel(first_of_other_dims(peak, ("tolerance_seed", "fill", "input", "output")))
     n = ds.sizes["tolerance_seed"]
     rows = ["| pair (fig.) | fill | median | 90 % | largest | paper 25 % | paper 93 % |",
             "|---|---|---|---|---|---|---|"]
