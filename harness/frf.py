@@ -446,10 +446,12 @@ def modal_parameters(frequency, H, approx_frequency, f_lower, f_upper,
                       lower=f_lower, upper=f_upper, pol_order_high=pol_order_high,
                       frf_form=frf_form)
     model.get_poles(method="lscf", show_progress=False)
-    # select_closest_poles averages the stable poles within +-f_window/2 of each guess,
-    # and its unstable entries are stored as 0 Hz: keep the window above 0 Hz.
-    # It also draws a tqdm bar on stderr unconditionally; keep that quiet.
-    f_window = min(50.0, approx_frequency.min())
+    # select_closest_poles moves each guess to the mean of the stable poles within +-f_window/2
+    # of it, and its unstable entries are stored as 0 Hz: keep the window above 0 Hz and, with
+    # several guesses, narrower than their spacing (else a strong neighbour's poles pull a
+    # guess onto it). It also draws a tqdm bar on stderr unconditionally; keep that quiet.
+    spacing = np.diff(np.sort(approx_frequency))
+    f_window = min(50.0, approx_frequency.min(), *(spacing if spacing.size else ()))
     with contextlib.redirect_stderr(io.StringIO()):
         model.select_closest_poles(list(approx_frequency), f_window=f_window)
     return ModalParameters(np.asarray(model.nat_freq), np.asarray(model.nat_xi))

@@ -224,18 +224,25 @@ def level_characteristics(ds):
                        "zeta_half_power": zeta_hp})
 
 
+#: peaks of each direct FRF given modal parameters (largest first), and the least height of
+#: one beside the largest (a locked bed splits the suspension peak in two, docs/studies/locked-bed.md)
+MODAL_PEAKS, MODAL_PEAK_FRACTION = 2, 0.1
+
+
 def with_modal_parameters(ds):
-    """`ds` with the natural frequency [Hz] and damping ratio [-] of the largest peak of each
+    """`ds` with the natural frequency [Hz] and damping ratio [-] of the largest peaks of each
     case's direct FRF (the input's own output) from sdypy-EMA's LSCF poles
     (:func:`harness.frf.modal_parameters` over the whole band; on a single mode it recovers
     zeta to 0.5 %, while a band cut to where |H| exceeds a tenth of the peak was 10 % off),
-    as ``modal_frequency_hz`` and ``modal_damping_ratio`` (dims of the cases; nan, with a
-    warning, where LSCF fails, and where the peak is at the band's edge). Only
-    for an evenly spaced frequency axis (a swept sine's bins; LSCF needs one); a stepped
-    sine's Dataset is returned unchanged."""
+    as ``modal_frequency_hz`` and ``modal_damping_ratio`` (dims of the cases and ``mode``:
+    1 = the largest peak, 2 = the next with a 3 dB prominence and at least
+    :data:`MODAL_PEAK_FRACTION` of the largest; nan where there is none, where the peak is
+    at the band's edge, and, with a warning, where LSCF fails). Only for an evenly spaced
+    frequency axis (a swept sine's bins; LSCF needs one); a stepped sine's Dataset is
+    returned unchanged."""
     import xarray as xr
 
-    from harness.frf import modal_parameters
+    from harness.frf import find_frf_peaks, modal_parameters
 
     f = ds["frequency"].values
     if f.size < 8 or not np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0):
@@ -243,40 +250,51 @@ def with_modal_parameters(ds):
     h = _direct(ds["H"])
 
     def fit(hk):
+        out = np.full((2, MODAL_PEAKS), np.nan)
         k = int(np.argmax(np.abs(hk)))
         if not 0 < k < f.size - 1:  # the peak at the band's edge: no mode inside
-            return np.nan, np.nan
+            return out[0], out[1]
+        found = find_frf_peaks(f, hk, interpolate=False)
+        others = [i for i in found.index[np.argsort(-found.magnitude)]
+                  if i != k and abs(hk[i]) >= MODAL_PEAK_FRACTION * abs(hk[k])]
+        guesses = [f[i] for i in [k, *others][:MODAL_PEAKS]]
         try:
-            mp = modal_parameters(f, hk, [f[k]], f[0], f[-1])
+            mp = modal_parameters(f, hk, guesses, f[0], f[-1])
         except Exception as exc:  # noqa: BLE001 -- an optional post-process never loses a sweep
-            warnings.warn(f"LSCF found no pole near the peak at {f[k]:.4g} Hz ({type(exc).__name__}: {exc}); "
-                          f"modal parameters left nan", stacklevel=2)
-            return np.nan, np.nan
-        return float(mp.natural_frequency[0]), float(mp.damping_ratio[0])
+            warnings.warn(f"LSCF found no pole near the peaks at {', '.join(f'{g:.4g}' for g in guesses)} Hz "
+                          f"({type(exc).__name__}: {exc}); modal parameters left nan", stacklevel=2)
+            return out[0], out[1]
+        out[0, :len(guesses)] = mp.natural_frequency
+        out[1, :len(guesses)] = mp.damping_ratio
+        return out[0], out[1]
 
-    fn, zeta = xr.apply_ufunc(fit, h, input_core_dims=[["frequency"]], output_core_dims=[[], []],
+    fn, zeta = xr.apply_ufunc(fit, h, input_core_dims=[["frequency"]], output_core_dims=[["mode"], ["mode"]],
                               vectorize=True)
+    mode = np.arange(1, MODAL_PEAKS + 1)
     out = ds.copy()
-    out["modal_frequency_hz"] = fn.assign_attrs(units="Hz", long_name="LSCF natural frequency of the largest "
-                                                                      "peak of the direct FRF")
-    out["modal_damping_ratio"] = zeta.assign_attrs(units="1", long_name="LSCF damping ratio of that peak")
+    out["modal_frequency_hz"] = fn.assign_coords(mode=mode).assign_attrs(
+        units="Hz", long_name="LSCF natural frequency of the direct FRF's peaks (mode 1: the largest)")
+    out["modal_damping_ratio"] = zeta.assign_coords(mode=mode).assign_attrs(
+        units="1", long_name="LSCF damping ratio of those peaks")
     return out
 
 
 def modal_table(ds) -> str:
     """Markdown: per input's own pair and fill, the LSCF natural frequency and damping ratio of
-    the largest peak (:func:`with_modal_parameters`) beside the peak height's 1/(2 |H|)."""
+    the direct FRF's peaks (:func:`with_modal_parameters`; the largest first), beside the
+    largest peak height's 1/(2 |H|)."""
     peak, _ = peak_amplification(ds)
-    rest = first_of_other_dims(ds["modal_damping_ratio"], ("fill", "input"))
+    rest = first_of_other_dims(ds["modal_damping_ratio"], ("fill", "input", "mode"))
     rows = ["| pair | " + " | ".join(f"{100 * float(f):g} %" for f in ds["fill"].values) + " |",
             "|---|" + "---|" * ds.sizes["fill"]]
     for i in ds["input"].values:
         cells = []
         for f in ds["fill"].values:
-            fn = float(ds["modal_frequency_hz"].sel(input=i, fill=f, **rest))
-            z = float(ds["modal_damping_ratio"].sel(input=i, fill=f, **rest))
+            fn = ds["modal_frequency_hz"].sel(input=i, fill=f, **rest).values
+            z = ds["modal_damping_ratio"].sel(input=i, fill=f, **rest).values
             p = float(peak.sel(input=i, output=i, fill=f, **rest))
-            cells.append(f"{fn:.2f} Hz, ζ {z:.3g} (1/(2|H|) {0.5 / p:.3g})" if np.isfinite(z) else "n/a")
+            fits = [f"{a:.2f} Hz, ζ {b:.3g}" for a, b in zip(fn, z) if np.isfinite(b)]
+            cells.append("; ".join(fits) + f" (1/(2|H|) {0.5 / p:.3g})" if fits else "n/a")
         rows.append(f"| {LABEL[i]}/{LABEL[i]} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 

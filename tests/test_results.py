@@ -279,25 +279,35 @@ def test_cases_with_their_own_steps(tmp_path):
 
 
 def test_modal_parameters_of_the_direct_peaks(tmp_path):
-    """LSCF on evenly spaced single-mode FRFs (zeta 0.02 and 0.05, bins 0.05 Hz apart): the
-    natural frequency within 0.1 % and the damping within 3 %, in the Dataset and in the
-    summary's table; a stepped sine's uneven axis is left alone."""
+    """LSCF on evenly spaced FRFs (bins 0.05 Hz apart): a single mode (zeta 0.02) and two
+    (zeta 0.05 at 30.43 Hz, the larger peak, and 0.01 at 45 Hz, about a third as high, as a
+    locked bed splits the suspension peak): each natural frequency within 0.1 % and damping
+    within 3 %, the largest peak as mode 1, nan for a second mode that is not there; in the
+    Dataset and in the summary's table; a stepped sine's uneven axis is left alone."""
     from harness.results import with_modal_parameters
 
     s = SweepSettings(preset="lscf", fills=(0.25, 0.5), inputs=("z",)).validated()
     f = np.linspace(10.0, 60.0, 1001)
+
+    def mode(fn, zeta, gain=1.0):
+        r = f / fn
+        return gain * (1 + 2j * zeta * r) / (1 - r**2 + 2j * zeta * r)
+
     results = {}
     for c in cases(s):
-        zeta = 0.02 if c.fill == 0.25 else 0.05
-        r = f / 30.43
-        H = np.array([(1 + 2j * zeta * r) / (1 - r**2 + 2j * zeta * r) * (k == 2) for k in range(6)])
+        h = mode(30.43, 0.02) if c.fill == 0.25 else mode(30.43, 0.05) + mode(45.0, 0.01, 0.1)
+        H = np.array([h * (k == 2) for k in range(6)])
         results[c] = {"frequency": f, "H": H, "coherence": np.ones(H.shape), "dissipated_energy_j": 0.0,
                       "max_kinetic_energy_j": 0.0, "wall_time_s": 1.0, "simulated_s": 5.0, "nperseg": 1000,
                       "nfft": 1024, "host": 1}
     ds = with_modal_parameters(assemble(results, s))
-    for fill, zeta in ((0.25, 0.02), (0.5, 0.05)):
-        assert float(ds["modal_frequency_hz"].sel(fill=fill, input="z")) == pytest.approx(30.43, rel=1e-3)
-        assert float(ds["modal_damping_ratio"].sel(fill=fill, input="z")) == pytest.approx(zeta, rel=0.03)
+    fn, zeta = ds["modal_frequency_hz"].sel(input="z"), ds["modal_damping_ratio"].sel(input="z")
+    assert float(fn.sel(fill=0.25, mode=1)) == pytest.approx(30.43, rel=1e-3)
+    assert float(zeta.sel(fill=0.25, mode=1)) == pytest.approx(0.02, rel=0.03)
+    assert np.isnan(float(fn.sel(fill=0.25, mode=2))) and np.isnan(float(zeta.sel(fill=0.25, mode=2)))
+    for m, (fm, zm) in enumerate(((30.43, 0.05), (45.0, 0.01)), start=1):
+        assert float(fn.sel(fill=0.5, mode=m)) == pytest.approx(fm, rel=1e-3)
+        assert float(zeta.sel(fill=0.5, mode=m)) == pytest.approx(zm, rel=0.03)
     assert "## Modal parameters of the direct peaks (LSCF)" in write_all(ds, tmp_path)["table"].read_text()
     uneven = ds.isel(frequency=[0, 3, 10, 50, 100, 200, 300, 400, 500])
     assert "modal_damping_ratio" not in with_modal_parameters(uneven.drop_vars(["modal_frequency_hz",
