@@ -109,6 +109,13 @@ class SweepSettings:
         case to case (the results hold the union, nan where a case has no step).
     transition_s : float
         Duration of the smooth frequency change between steps [s] (stepped).
+    step_runs : int
+        Stepped: a simulated case's steps are run as this many independent runs of
+        contiguous steps (:func:`step_chunks`), each from rest, which the workers run at once,
+        so that one case uses as many cores as it has runs; 1 = one run. The result depends
+        on it (the first step of each run starts from rest, its neighbours' steady state
+        otherwise; the dwell rule judges when each is steady), not on the number of workers.
+        Not with `peak_resolution_hz` (a peak at a run's end step is not interior to it).
     ramp_s : float
         C2 taper at each end of the sweep [s].
     output_interval_s : float
@@ -160,6 +167,7 @@ class SweepSettings:
     max_dwell_s: float = 8.0
     peak_resolution_hz: float = 0.0
     transition_s: float = 0.05
+    step_runs: int = 1
     output_interval_s: float = 2e-5
     amplitude_m: float = 1e-5
     amplitude_rad: float = 1e-4
@@ -218,6 +226,14 @@ class SweepSettings:
                 fail("step frequency", f, below_nyquist)
         if len(set(steps)) != len(steps):
             fail("frequencies_hz", steps, "must not repeat a value")
+        if self.step_runs > 1:
+            if self.excitation != "stepped":
+                fail("step_runs", self.step_runs, "must be 1 for a swept sine (one record)")
+            if self.step_runs > len(steps):
+                fail("step_runs", self.step_runs, f"must be at most the number of steps, {len(steps)}")
+            if self.peak_resolution_hz > 0:
+                fail("step_runs", self.step_runs, "must be 1 with peak_resolution_hz > 0 (a peak at a run's "
+                                                  "end step would not be refined)")
         params = {k: _coerce(k, v) for k, v in dict(self.parameters).items()}
         grid = {}
         for k, values in dict(self.grid).items():
@@ -282,7 +298,8 @@ class SweepSettings:
                  if self.settle_tolerance > 0 else f"measured {self.measure_s:g} s")
         steps = f"{len(self.frequencies_hz)} steps" + (
             f" and more around each peak until it is located within {self.peak_resolution_hz:g} Hz"
-            if self.peak_resolution_hz else "")
+            if self.peak_resolution_hz else "") + (
+            f" in {self.step_runs} independent runs of contiguous steps, each from rest" if self.step_runs > 1 else "")
         return (f"stepped sine, {steps} {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
                 f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
                 f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step "
@@ -335,8 +352,9 @@ class SweepSettings:
             d.pop(k)  # the case's own coordinates, or no part of its result
         if d["level_kind"] == "displacement":  # the key of the settings before the field existed
             d.pop("level_kind")
-        if not d["peak_resolution_hz"]:  # off: the key of the settings before the field existed
-            d.pop("peak_resolution_hz")
+        for k, off in (("peak_resolution_hz", 0.0), ("step_runs", 1)):
+            if d[k] == off:  # the key of the settings before the field existed
+                d.pop(k)
         return d
 
     def digest(self) -> str:
@@ -362,8 +380,16 @@ _FIELD_CHECKS = {
     **dict.fromkeys(("tail_s", "ramp_s", "peak_resolution_hz"), check_non_negative),
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
     "n_segments": lambda name, v: check_integer(name, v, 1),
+    "step_runs": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),
 }
+
+
+def step_chunks(frequencies_hz, runs: int) -> list:
+    """The step frequencies [Hz] of each of `runs` independent runs: the steps in ascending
+    order cut into `runs` contiguous chunks whose sizes differ by at most one."""
+    f = np.sort(np.asarray(frequencies_hz, dtype=float))
+    return [tuple(float(v) for v in c) for c in np.array_split(f, runs)]
 
 
 def fmu_design(parameters: dict):

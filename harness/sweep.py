@@ -18,6 +18,7 @@ settings is never reused.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import os
@@ -31,7 +32,7 @@ import numpy as np
 from harness.presets import SweepSettings
 from mgsp_core.interface import AXES, LEG_OUTPUTS
 
-__all__ = ["Case", "cases", "case_path", "load_case", "run_case", "run_sweep"]
+__all__ = ["Case", "cases", "case_path", "load_case", "merge_runs", "run_case", "run_sweep", "runs_of"]
 
 #: FMU outputs recorded for every case
 RECORDED = ([f"payload_{a}" for a in AXES] + ["particle_dissipated_energy", "particle_kinetic_energy",
@@ -87,10 +88,21 @@ def cases(settings: SweepSettings) -> list[Case]:
             for combo in combos for level in levels for a in settings.inputs for f in settings.fills]
 
 
-def case_path(out_dir: str | Path, settings: SweepSettings, case: Case) -> Path:
-    """Where a case's result is stored (an exact case, :func:`is_exact`, under its own name)."""
+def case_path(out_dir: str | Path, settings: SweepSettings, case: Case, run: int | None = None) -> Path:
+    """Where a case's result is stored (an exact case, :func:`is_exact`, under its own name),
+    or with `run` one of its independent runs (:func:`runs_of`) until the case is whole."""
     tag = "_exact" if is_exact(case, settings) else ""
+    if run is not None:
+        tag += f"_run{run + 1}of{settings.step_runs}"
     return Path(out_dir) / "cases" / f"{case.name()}{tag}_{settings.digest()}.npz"
+
+
+def runs_of(case: Case, settings: SweepSettings) -> list:
+    """The independent runs of a case: ``[None]`` (the whole case in one run) or the indices
+    of its :attr:`SweepSettings.step_runs` runs of contiguous steps."""
+    if settings.step_runs == 1 or is_exact(case, settings):
+        return [None]
+    return list(range(settings.step_runs))
 
 
 def is_exact(case: Case, settings: SweepSettings) -> bool:
@@ -120,14 +132,19 @@ def _master(cache_dir, fmu_path=None):
     return m
 
 
-def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None, progress=None) -> dict:
-    """Simulate one case and estimate its transmissibilities.
+def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None, progress=None,
+             run: int | None = None) -> dict:
+    """Simulate one case (or one of its independent runs) and estimate its transmissibilities.
 
     Parameters
     ----------
     case : Case
     settings : SweepSettings
         Validated settings.
+    run : int, optional
+        Only this of the case's :attr:`SweepSettings.step_runs` runs (:func:`runs_of`), its
+        chunk of the steps (:func:`harness.presets.step_chunks`); :func:`merge_runs` joins
+        the runs' results into the case's.
     cache_dir : path, optional
         FMU cache (see :func:`harness.master.ensure_fmu`).
     fmu_path : path, optional
@@ -156,6 +173,11 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         ``leg.hinge.yield_strain``).
     """
     t0 = time.perf_counter()
+    if run is not None:
+        from harness.presets import step_chunks
+
+        settings = dataclasses.replace(settings, frequencies_hz=step_chunks(settings.frequencies_hz,
+                                                                            settings.step_runs)[run])
     if is_exact(case, settings):
         m = _run_linear(case, settings)
     else:
@@ -170,6 +192,22 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
         "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact, **m.per_step,
     }
+
+
+def merge_runs(parts: list) -> dict:
+    """A case's result (:func:`run_case`) from those of its independent runs, in run order
+    (ascending chunks of steps): the steps side by side; energies, wall and simulated times
+    summed; the envelope's and the overlap's largest values; within the envelope if every
+    run is."""
+    out = dict(parts[0])
+    for k in ("frequency", "H", "coherence", *(k for k in parts[0] if k.startswith("step_"))):
+        out[k] = np.concatenate([np.asarray(p[k]) for p in parts], axis=-1)
+    for k in ("dissipated_energy_j", "wall_time_s", "simulated_s"):
+        out[k] = float(sum(p[k] for p in parts))
+    for k in ("max_kinetic_energy_j", "max_overlap_ratio", *ENVELOPE[:-1]):
+        out[k] = float(max(p[k] for p in parts))
+    out["within_envelope"] = all(bool(p["within_envelope"]) for p in parts)
+    return out
 
 
 @dataclass(frozen=True)
@@ -334,14 +372,21 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                      exact=True)
 
 
-def _run_case_job(case, settings, cache_dir, fmu_path=None, report=None, threads=1):
-    """Worker entry point (top level, so it pickles): (case, result); ``report(name, done,
-    total, simulated_s)`` receives the case's progress; the DEM runs on `threads` threads."""
+def _run_case_job(unit, settings, cache_dir, fmu_path=None, report=None, threads=1):
+    """Worker entry point (top level, so it pickles): a unit (case, run) of :func:`runs_of` in,
+    (unit, result) out; ``report(name, done, total, simulated_s)`` receives its progress; the
+    DEM runs on `threads` threads."""
     import numba
 
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    progress = None if report is None else functools.partial(report, case.name())
-    return case, run_case(case, settings, cache_dir, fmu_path, progress)
+    case, run = unit
+    progress = None if report is None else functools.partial(report, _unit_name(unit, settings))
+    return unit, run_case(case, settings, cache_dir, fmu_path, progress, run)
+
+
+def _unit_name(unit, settings) -> str:
+    case, run = unit
+    return case.name() if run is None else f"{case.name()} run {run + 1}/{settings.step_runs}"
 
 
 def _threads_per_worker(workers: int) -> int:
@@ -423,26 +468,43 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
     out_dir = Path(out_dir)
     all_cases = cases(settings)
     results = {}
-    todo = []
+    parts: dict = {}  # case -> {run: result} of the runs on disk or done
+    todo = []  # units (case, run)
     for c in all_cases:
         p = case_path(out_dir, settings, c)
         if p.is_file():
             results[c] = load_case(p)
-        else:
-            todo.append(c)
-    todo.sort(key=lambda c: -_cost(c))
+            continue
+        for r in runs_of(c, settings):
+            q = case_path(out_dir, settings, c, r) if r is not None else None
+            if q is not None and q.is_file():
+                parts.setdefault(c, {})[r] = load_case(q)
+            else:
+                todo.append((c, r))
+    todo.sort(key=lambda u: -_cost(u[0]))
+    n_todo = len({c for c, _ in todo})
     if todo:
         # built once, here: every worker runs this same file (exact cases need none)
-        fmu = str(ensure_fmu(cache_dir)) if any(not is_exact(c, settings) for c in todo) else None
-        bar = tqdm(total=len(all_cases), initial=len(all_cases) - len(todo), unit="case",
+        fmu = str(ensure_fmu(cache_dir)) if any(not is_exact(c, settings) for c, _ in todo) else None
+        bar = tqdm(total=len(all_cases), initial=len(all_cases) - n_todo, unit="case",
                    desc=f"mgsp sweep ({settings.preset})", disable=not progress, smoothing=0.0)
 
         running = _CaseProgress(bar)
 
-        def done(case, result):
+        def done(unit, result):
+            case, run = unit
+            running.finished(_unit_name(unit, settings), result["wall_time_s"])
+            if run is not None:  # one run of a case: kept on disk until the case is whole
+                save_case(case_path(out_dir, settings, case, run), case, result)
+                got = parts.setdefault(case, {})
+                got[run] = result
+                if len(got) < settings.step_runs:
+                    return
+                result = merge_runs([got[r] for r in range(settings.step_runs)])
             save_case(case_path(out_dir, settings, case), case, result)
+            for r in parts.pop(case, {}):
+                case_path(out_dir, settings, case, r).unlink(missing_ok=True)
             results[case] = result
-            running.finished(case.name(), result["wall_time_s"])
             bar.update(1)
             if on_case_done is not None:
                 on_case_done(case, result)
@@ -522,7 +584,7 @@ def _run_dask(todo, settings, cache_dir, fmu, scheduler, done):
 
     with Client(scheduler) as client:
         futures = [client.submit(_run_case_job, c, settings, cache_dir, fmu, pure=False,
-                                 key=f"mgsp-{c.name()}-{settings.digest()}-{time.time_ns()}")
+                                 key=f"mgsp-{_unit_name(c, settings)}-{settings.digest()}-{time.time_ns()}".replace(" ", "-"))
                    for c in todo]
         try:
             for fut in as_completed(futures):

@@ -38,6 +38,12 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
     (["--preset", "paper", "--frequencies", "10,30000"],
      "step frequency = 30000.0: must be below the Nyquist frequency 25000 Hz"),
     (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be > 0"),
+    (["--step-runs", "2"], "step_runs = 2: must be 1 for a swept sine"),
+    (["--preset", "paper", "--frequencies", "10,20", "--step-runs", "3"],
+     "step_runs = 3: must be at most the number of steps, 2"),
+    (["--preset", "paper", "--step-runs", "2", "--peak-resolution", "0.1"],
+     "step_runs = 2: must be 1 with peak_resolution_hz > 0"),
+    (["--preset", "paper", "--step-runs", "0"], "step_runs = 0: must be an integer in [1, inf]"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
     assert main(["sweep", "--out", str(tmp_path), *argv]) == 2
@@ -481,3 +487,33 @@ def test_tolerance_draws_give_the_cross_axis_peaks(tmp_path, capsys):
     bare = [a for a in args if a not in ("--set", "leg_stiffness_tolerance=0.01")]
     assert main(bare[:-3] + ["--out", str(tmp_path / "none"), "--no-progress"]) == 2
     assert "--draws = 3: needs a tolerance > 0" in capsys.readouterr().err
+
+
+@pytest.mark.fmu
+def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
+    """A particle case's steps in two independent runs on two workers: the merged case holds,
+    bit for bit, what each chunk of steps gives as a sweep of its own (each from rest), in
+    ascending frequency, with the runs' simulated times summed; the runs' own files are gone
+    once the case is whole, and a rerun computes nothing."""
+    from harness.presets import step_chunks
+
+    base = SweepSettings(preset="test", fills=(0.25,), inputs=("z",), excitation="stepped",
+                         frequencies_hz=(60.0, 40.0, 50.0), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
+                         transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4,
+                         parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7}, jobs=1)
+    split = dataclasses.replace(base, step_runs=2, jobs=2).validated()
+    assert step_chunks(split.frequencies_hz, 2) == [(40.0, 50.0), (60.0,)]
+    whole = run_sweep(split, tmp_path / "split", cache_dir=cache, progress=False)
+    (case, r), = whole.items()
+    assert not list((tmp_path / "split" / "cases").glob("*_run*")), "the runs' files are merged away"
+    alone = [run_sweep(dataclasses.replace(base, frequencies_hz=chunk).validated(), tmp_path / f"chunk{k}",
+                       cache_dir=cache, progress=False)[case] for k, chunk in enumerate(step_chunks(split.frequencies_hz, 2))]
+    np.testing.assert_array_equal(r["frequency"], [40.0, 50.0, 60.0])
+    np.testing.assert_array_equal(r["H"], np.hstack([a["H"] for a in alone]))
+    np.testing.assert_array_equal(r["step_dwell_s"], np.concatenate([a["step_dwell_s"] for a in alone]))
+    assert r["simulated_s"] == pytest.approx(sum(a["simulated_s"] for a in alone), rel=1e-12)
+    assert r["max_stroke_m"] == max(a["max_stroke_m"] for a in alone)
+    assert r["dissipated_energy_j"] > 0
+    again = []
+    run_sweep(split, tmp_path / "split", cache_dir=cache, progress=False, on_case_done=lambda c, x: again.append(c))
+    assert again == []

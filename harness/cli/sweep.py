@@ -60,6 +60,9 @@ def add_settings_arguments(p) -> None:
     p.add_argument("--max-dwell", type=float, dest="max_dwell_s", help="longest dwell of a step [s] (stepped)")
     p.add_argument("--peak-resolution", type=float, dest="peak_resolution_hz",
                    help="add steps around each peak until it is located within this [Hz] (stepped; 0 = off)")
+    p.add_argument("--step-runs", type=int, dest="step_runs",
+                   help="run a case's steps as this many independent runs of contiguous steps, each from "
+                        "rest, at once on the workers (stepped; one case then uses that many cores)")
     p.add_argument("--levels", type=_floats,
                    help="excitation levels, comma-separated: a dimension of the results (see --level-kind)")
     p.add_argument("--level-kind", choices=LEVEL_KINDS, dest="level_kind",
@@ -108,7 +111,7 @@ def settings_from_args(args):
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
     for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s",
-                 "settle_tolerance", "max_dwell_s", "peak_resolution_hz", "levels", "level_kind", "f_start",
+                 "settle_tolerance", "max_dwell_s", "peak_resolution_hz", "step_runs", "levels", "level_kind", "f_start",
                  "f_end", "sweep_duration_s", "tail_s", "output_interval_s", "estimator", "n_segments",
                  "jobs"):
         v = getattr(args, name, None)
