@@ -423,6 +423,17 @@ def _coerce(name, value):
         fail(name, value, f"must be {kind.__name__}")
 
 
+#: the presets' base amplitudes, inside the operating envelope (docs/harness.md, The operating
+#: envelope). 1e-4 m (0.36 g at 30 Hz) lifts the beds near the suspension modes; with particles
+#: the steady-state translational peaks stay below about 26 (measured, 25 % fill), so the
+#: bellows move at most about 2.6 mm of their 5 mm. 1e-4 rad keeps every flexure elastic at
+#: the rotational resonance even undamped: the exact zero-fill peak (about 300) bends the worst
+#: hinge 0.040 rad, strain 6.0e-3 against 7.3e-3, with a 4.1 mm stroke (tests/test_sweep.py);
+#: at the earlier 1e-3 rad the 25 % fill's steady thetaX peak (79) bent them past yield. At
+#: zero fill the translational resonance is beyond the stroke limit at any level above about
+#: 2e-5 m (undamped, 300 x): those exact columns are marked.
+PRESET_AMPLITUDE_M, PRESET_AMPLITUDE_RAD = 1e-4, 1e-4
+
 #: the quick preset: the paper's grid at a fidelity that finishes in about 10 minutes on 2 cores.
 #: Cheaper than converged, all recorded in the results: the band of the suspension modes
 #: (10-60 Hz, where every peak the paper reports lies) swept in 6 s with a 1 s tail and a
@@ -430,14 +441,16 @@ def _coerce(name, value):
 #: inertia-matched) instead of 19; the particle modulus softened to 6e7 Pa (DEM step about
 #: 6e-6 s; the Hertz contact time, about 0.2 ms, stays under 1 % of the 30 Hz period; not
 #: converged: up to about 20 % off in dissipated power, docs/studies/modulus-cells.md); and a
-#: base amplitude of 1e-4 m / 1e-3 rad so that the particles move. Welch resolution is about
+#: base amplitude of 1e-4 m / 1e-4 rad (:data:`PRESET_AMPLITUDE_M`, :data:`PRESET_AMPLITUDE_RAD`).
+#: Welch resolution is about
 #: 0.6 Hz: the undamped peak (zeta = 1/600, about 300) is still smeared to a fraction of it.
 QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s=6.0, tail_s=1.0,
-                      ramp_s=0.02, output_interval_s=1e-4, amplitude_m=1e-4, amplitude_rad=1e-3,
+                      ramp_s=0.02, output_interval_s=1e-4, amplitude_m=PRESET_AMPLITUDE_M,
+                      amplitude_rad=PRESET_AMPLITUDE_RAD,
                       estimator="tfestimate",
                       parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
 
-#: the paper preset: the steady-state transmissibility at the quick preset's base amplitude,
+#: the paper preset: the steady-state transmissibility at the presets' base amplitude,
 #: by a phase-continuous stepped sine over the paper's 5-300 Hz (every 0.5 Hz over the
 #: suspension modes) that dwells at each step until the estimate's standard error and drift
 #: are within 2 % (at least 0.2 s, at most 8 s; 0.1 s windows), with 14 representative cells
@@ -452,8 +465,8 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: damper (its peaks fall as the sweep slows).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
-                      transition_s=0.05, output_interval_s=2e-5, amplitude_m=1e-4,
-                      amplitude_rad=1e-3, parameters={"representative_cells": 14})
+                      transition_s=0.05, output_interval_s=2e-5, amplitude_m=PRESET_AMPLITUDE_M,
+                      amplitude_rad=PRESET_AMPLITUDE_RAD, parameters={"representative_cells": 14})
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

@@ -336,3 +336,32 @@ def test_largest_overlap_is_the_hertz_maximum_for_an_elastic_impact():
     ystar = p.youngs_modulus_pa / (2 * (1 - p.poisson_ratio ** 2))
     delta = (15 * (0.5 * m) * (2 * v) ** 2 / (16 * ystar * math.sqrt(0.5 * r))) ** 0.4
     assert bed.overlap[0] == pytest.approx(delta / r, rel=1e-2)
+
+
+@pytest.mark.parametrize("v", [0.01, 0.3, 1.0, 5.0])
+def test_automatic_time_step_resolves_impacts_up_to_5_m_s(v):
+    """At the automatic DEM step of the default particles (choose_time_step), a head-on
+    pair impact and an oblique (45 deg) wall impact at v [m/s] rebound with the design's
+    restitution within 1.5 %, and the wall impact's tangential velocity ratio (sliding and
+    rolling) is within 1 % of that at a step 20 times finer: the step resolves the contacts
+    it has to, from a slow settle to 5 m/s (a bed shaken at several g)."""
+    p = Particles()
+    r = 0.5 * p.diameter_m
+    dt = choose_time_step(p).time_step_s
+
+    def impacts(step):
+        gap = 2 * v * step
+        bed, geom, prm = make_bed(np.array([[-r - gap, 0.0, 0.0], [r + gap, 0.0, 0.0]]),
+                                  np.array([[v / 2, 0, 0], [-v / 2, 0, 0]]), p, step)
+        vb, _, va, _, _ = collide(bed, geom, prm, max_steps=10 ** 7)
+        e_pair = -(va[1, 0] - va[0, 0]) / (vb[1, 0] - vb[0, 0])
+        s = v / math.sqrt(2.0)
+        bed, geom, prm = make_bed(np.array([[0.0, 0.0, -0.5 * H + r + v * step]]), np.array([[s, 0.0, -s]]),
+                                  p, step)
+        vb, _, va, _, _ = collide(bed, geom, prm, max_steps=10 ** 7)
+        return e_pair, -va[0, 2] / vb[0, 2], va[0, 0] / vb[0, 0]
+
+    e_pair, e_wall, tangential = impacts(dt)
+    assert e_pair == pytest.approx(p.restitution, rel=0.015)
+    assert e_wall == pytest.approx(p.wall_restitution, rel=0.015)
+    assert tangential == pytest.approx(impacts(dt / 20)[2], rel=0.01)

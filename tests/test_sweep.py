@@ -465,6 +465,27 @@ def test_envelope_marks_levels_beyond_the_limits(tmp_path):
     assert figure_data(ds, "z", "z", {"level": 1e-3}).beyond == {0.0}
 
 
+@pytest.mark.parametrize("preset", [QUICK, PAPER], ids=["quick", "paper"])
+def test_presets_rotational_level_keeps_the_undamped_resonance_elastic(preset, tmp_path):
+    """At the presets' rotational level the exact zero-fill thetaX and thetaZ cases, their
+    undamped peaks (|H| about 300) located to 1e-3 Hz, stay inside the envelope: the worst
+    flexure elastic and the bellows within their stroke; so does every case with particles,
+    whose damping only lowers the peak. Ten times the level (the presets' earlier 1e-3 rad)
+    bends a flexure past yield."""
+    from mgsp_core.config import default_design
+
+    leg = default_design().leg
+    for factor, inside in ((1.0, True), (10.0, False)):
+        s = dataclasses.replace(PAPER, fills=(0.0,), inputs=("rx", "rz"), peak_resolution_hz=0.1,
+                                amplitude_rad=factor * preset.amplitude_rad, jobs=1).validated()
+        res = run_sweep(s, tmp_path / f"x{factor:g}", cache_dir=tmp_path / "no-fmu", progress=False)
+        for case, r in res.items():
+            assert np.abs(r["H"][AXES.index(case.input)]).max() > 250, "the undamped peak is located"
+            assert bool(r["within_envelope"]) is inside, (case, factor, r["max_flexure_strain"], r["max_stroke_m"])
+        worst = max(r["max_flexure_strain"] for r in res.values())
+        assert (worst < leg.hinge.yield_strain) is inside
+
+
 def test_tolerance_draws_give_the_cross_axis_peaks(tmp_path, capsys):
     """`--draws 3` with a 1 % leg-stiffness tolerance: three builds as a grid dimension, each
     exact case on its own deviated design; their X/Z peaks (none in the symmetric design) and
