@@ -439,7 +439,7 @@ PRESET_AMPLITUDE_M, PRESET_AMPLITUDE_RAD = 1e-4, 1e-4
 #: (10-60 Hz, where every peak the paper reports lies) swept in 6 s with a 1 s tail and a
 #: 1e-4 s communication step (f_max h = 6e-3); 7 representative cells (mass- and
 #: inertia-matched) instead of 19; the particle modulus softened to 6e7 Pa (DEM step about
-#: 6e-6 s; the Hertz contact time, about 0.2 ms, stays under 1 % of the 30 Hz period; not
+#: 1.9e-5 s; the Hertz contact time, about 0.2 ms, stays under 1 % of the 30 Hz period; not
 #: converged: up to about 20 % off in dissipated power, docs/studies/modulus-cells.md); and a
 #: base amplitude of 1e-4 m / 1e-4 rad (:data:`PRESET_AMPLITUDE_M`, :data:`PRESET_AMPLITUDE_RAD`).
 #: Welch resolution is about

@@ -345,9 +345,10 @@ class Particles:
     #: number of representative cells simulated; 0 simulates every cell
     representative_cells: int = 19
     seed: int = 0
-    #: DEM time step [s]; 0 chooses it from the Hertz and Rayleigh times (a tenth of the
-    #: smaller; halving it moved the paper preset's rotation peaks by 4.0 % or less,
-    #: docs/studies/convergence-paper-preset.md, at 6e7 Pa)
+    #: DEM time step [s]; 0 chooses it from the Hertz and Rayleigh times (0.3 of the
+    #: smaller: shaken beds dissipate within their seed scatter of 0.0125 of it,
+    #: docs/studies/dem-time-step.md; the energy ledger then closes to about 3e-3, and to
+    #: 1e-3 and better at a step below about 0.17 of it)
     time_step_s: float = 0.0
     #: a quiet cell sleeps (moves as a rigid added mass, no contacts) while its walls
     #: accelerate less than this fraction of g downward and of the sliding or rolling

@@ -15,12 +15,29 @@ from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experim
 from mgsp_core.validation import InputError
 
 
+def _ledger_residual(res) -> float:
+    """(input work - dissipated - change of the particles' energy) / input work [-]."""
+    led = res.to_json()["ledger"]
+    return (led["input_work_j"] - led["dissipated_normal_j"] - led["dissipated_tangential_j"]
+            - led["dissipated_rolling_j"] - led["particle_energy_change_j"]) / led["input_work_j"]
+
+
 @pytest.mark.parametrize("axis, rolling", [("z", 0.0), ("x", 0.05)])
 def test_energy_ledger_closes(design, axis, rolling):
+    """At the automatic DEM step the ledger closes to 5e-3 of the input work (measured about
+    2.5e-3); its residual is the Verlet trajectory's quadrature error, second order in the
+    step: a third of the step closes it at least five times better (ideally nine), within
+    1e-3, so the bookkeeping itself is exact in the limit."""
     d = dataclasses.replace(design, particles=dataclasses.replace(
         design.particles, rolling_friction=rolling))
-    res = run_cell_experiment(d, CellExperiment(fill_fraction=0.5, axis=axis, amplitude_m=1e-3,
-                                                frequency_hz=30.0, duration_s=0.06))
+    experiment = CellExperiment(fill_fraction=0.5, axis=axis, amplitude_m=1e-3, frequency_hz=30.0,
+                                duration_s=0.06)
+    res = run_cell_experiment(d, experiment)
+    dt = res.settings["time_step_s"]
+    fine = run_cell_experiment(dataclasses.replace(d, particles=dataclasses.replace(
+        d.particles, time_step_s=dt / 3)), experiment)
+    assert abs(_ledger_residual(fine)) < 1e-3
+    assert abs(_ledger_residual(fine)) < abs(_ledger_residual(res)) / 5
     j = res.to_json()
     json.dumps(j)
     led = j["ledger"]
@@ -28,9 +45,7 @@ def test_energy_ledger_closes(design, axis, rolling):
     assert led["dissipated_tangential_j"] > 0
     if rolling:
         assert led["dissipated_rolling_j"] > 0
-    resid = (led["input_work_j"] - led["dissipated_normal_j"] - led["dissipated_tangential_j"]
-             - led["dissipated_rolling_j"] - led["particle_energy_change_j"])
-    assert abs(resid) <= 1e-3 * led["input_work_j"], f"ledger residual {resid / led['input_work_j']:.2e}"
+    assert abs(_ledger_residual(res)) <= 5e-3, f"ledger residual {_ledger_residual(res):.2e}"
     assert j["mean_dissipated_power_w"] > 0 and j["loss_factor"] > 0
     s = j["settings"]
     assert s["particles"] == res.experiment.cells * patch_bed(d, 1, 0.5).particles_per_cell

@@ -41,8 +41,12 @@ __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "con
 SETTLE_RESTITUTION = 0.2
 #: at most this many independent packings; further cells reuse them cyclically
 MAX_DISTINCT_PACKINGS = 64
-#: default safety factor on min(Rayleigh time, Hertz time); LIGGGHTS warns above 0.1
-TIME_STEP_SAFETY = 0.1
+#: default safety factor on min(Rayleigh time, Hertz time) [-]. Chosen over a decade and more
+#: (0.0125-0.5, docs/studies/dem-time-step.md): shaken beds dissipate the same within their
+#: seed scatter at 0.3 as at 0.0125; restitution at 1-5 m/s impacts is met within 0.5 dt / t_H
+#: (2-3.5 %); the energy ledger closes to about 3e-3 (second order in the step). 0.3 costs a
+#: third of the earlier 0.1.
+TIME_STEP_SAFETY = 0.3
 #: default largest impact speed for the Hertz time when nothing better is known [m/s]
 DEFAULT_IMPACT_SPEED = 1.0
 #: particles moving with their walls to within this speed are quiet (may sleep) [m/s]
