@@ -22,13 +22,10 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from modulus_cells import CASES, CELLS, FREQUENCY_HZ  # the same beds (this folder is on the path)
+
 #: DEM step / min(Rayleigh time, Hertz time at 1 m/s) [-]
 SAFETIES = (0.05, 0.1, 0.2, 0.3, 0.5)
-#: (fill fraction, axis, amplitude [m]) at 30 Hz, as studies/modulus_cells.py
-CASES = ((0.25, "z", 0.5e-3), (0.25, "z", 2.0e-3), (0.75, "z", 1.1e-3), (0.75, "x", 1.1e-3),
-         (0.93, "z", 1.1e-3))
-FREQUENCY_HZ = 30.0
-CELLS = 7
 
 
 def run_one(args):
