@@ -398,7 +398,7 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
         ok = [bool(settled.sel(input=i, output=o, fill=f)) for f in fills]
         out = [inside is not None and not bool(inside.sel(input=i, fill=f)) for f in fills]
         deep = [overlap is not None and float(overlap.sel(input=i, fill=f)) > OVERLAP_BOUND for f in fills]
-        cells = [f"{_fmt(v)} @ {x:.0f} Hz" + ("" if good or f == 0.0 else "‡") + ("§" if beyond else "")
+        cells = [f"{_fmt(v)} @ {x:.4g} Hz" + ("" if good or f == 0.0 else "‡") + ("§" if beyond else "")
                  + ("¶" if past else "") for v, x, good, f, beyond, past in zip(vals, fr, ok, fills, out, deep)]
         outside |= any(out)
         overlapping |= any(deep)
