@@ -41,6 +41,12 @@ MAX_STRUCTURAL_STEP_S = 1e-4
 #: 20 ms (the value before; tests/test_coupled_particles.py bounds it by 1e-3), and the FMU
 #: starts about 8 s sooner at 93 % fill (11.3 s -> 3.3 s on a shared core)
 RELAX_TIME_S = 0.005
+#: fewest DEM steps per Hertz contact (at the fastest wall speed of a step) below which a step
+#: is refused. At 5.2 steps per contact (0.5 of the Rayleigh time, 5 m/s) restitution was met
+#: within 3.2 % (docs/studies/dem-time-step.md); the automatic step (0.3 of the Rayleigh time)
+#: gives about 12 at 1 m/s, so this admits wall speeds up to about 77 m/s at 2e9 Pa and 13 m/s
+#: at 6e7 Pa (10 steps, the earlier bound, refused the quick preset's X case at 0.43 m/s)
+MIN_CONTACT_STEPS = 5.0
 
 
 class StepRefused(InputError):
@@ -100,11 +106,11 @@ class CoupledSimulator:
 
     # ------------------------------------------------------------------ set-up
     def _resolved_speed(self, dt: float) -> float:
-        """Largest impact speed [m/s] whose Hertz contact time is still >= 10 dt, from the DEM's
-        own Hertz time (particle-particle, the shorter contact) at its design impact speed;
-        t_H ~ v^(-1/5)."""
+        """Largest impact speed [m/s] whose Hertz contact time is still >= MIN_CONTACT_STEPS dt,
+        from the DEM's own Hertz time (particle-particle, the shorter contact) at its design
+        impact speed; t_H ~ v^(-1/5)."""
         ts = self.bed.time_step
-        return ts.impact_speed_m_s * (ts.hertz_s / (10.0 * dt)) ** 5
+        return ts.impact_speed_m_s * (ts.hertz_s / (MIN_CONTACT_STEPS * dt)) ** 5
 
     def _shift_particles(self, u: np.ndarray) -> None:
         """Move every particle with its cell's rigid displacement u (6,) about the payload CM."""
@@ -200,7 +206,7 @@ class CoupledSimulator:
             raise StepRefused(
                 f"base motion too fast for the DEM time step: wall speed up to {speed:.3g} m/s in this "
                 f"step, but a step of {self._dt_dem:.3g} s resolves impacts only up to "
-                f"{self._v_limit:.3g} m/s (contact time >= 10 steps); lower the base motion "
+                f"{self._v_limit:.3g} m/s (contact time >= {MIN_CONTACT_STEPS:g} steps); lower the base motion "
                 f"or set a smaller dem_time_step")
 
     def step(self, h: float, base_motion: np.ndarray) -> np.ndarray:
