@@ -397,6 +397,10 @@ def _threads_per_worker(workers: int) -> int:
 
 # ---------------------------------------------------------------- storage
 
+#: what :func:`save_case` stores of the case itself, beside its result
+_CASE_KEYS = ("input", "fill", "grid_names", "grid_values")
+
+
 def save_case(path: Path, case: Case, result: dict) -> None:
     """Write a case atomically (temporary file in the same directory, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -412,9 +416,10 @@ def save_case(path: Path, case: Case, result: dict) -> None:
 
 
 def load_case(path: Path) -> dict:
-    """A stored case's result (the dict of :func:`run_case`)."""
+    """A stored case's result (the dict of :func:`run_case`; the case's own coordinates,
+    which :func:`save_case` stores beside it, left out)."""
     with np.load(path, allow_pickle=False) as z:
-        out = {k: z[k] for k in z.files}
+        out = {k: z[k] for k in z.files if k not in _CASE_KEYS}
     for k in ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s"):
         out[k] = float(out[k])
     for k in ("nperseg", "nfft", "host"):
@@ -481,6 +486,8 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
                 parts.setdefault(c, {})[r] = load_case(q)
             else:
                 todo.append((c, r))
+        if len(parts.get(c, ())) == settings.step_runs:  # every run on disk, stopped before the join
+            results[c] = _join_runs(out_dir, settings, c, parts.pop(c))
     todo.sort(key=lambda u: -_cost(u[0]))
     n_todo = len({c for c, _ in todo})
     if todo:
@@ -494,16 +501,15 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
         def done(unit, result):
             case, run = unit
             running.finished(_unit_name(unit, settings), result["wall_time_s"])
-            if run is not None:  # one run of a case: kept on disk until the case is whole
+            if run is None:
+                save_case(case_path(out_dir, settings, case), case, result)
+            else:  # one run of a case: kept on disk until the case is whole
                 save_case(case_path(out_dir, settings, case, run), case, result)
                 got = parts.setdefault(case, {})
                 got[run] = result
                 if len(got) < settings.step_runs:
                     return
-                result = merge_runs([got[r] for r in range(settings.step_runs)])
-            save_case(case_path(out_dir, settings, case), case, result)
-            for r in parts.pop(case, {}):
-                case_path(out_dir, settings, case, r).unlink(missing_ok=True)
+                result = _join_runs(out_dir, settings, case, parts.pop(case))
             results[case] = result
             bar.update(1)
             if on_case_done is not None:
@@ -520,6 +526,16 @@ def run_sweep(settings: SweepSettings, out_dir: str | Path, *, scheduler: str | 
         finally:
             bar.close()
     return {c: results[c] for c in all_cases}
+
+
+def _join_runs(out_dir: Path, settings: SweepSettings, case: Case, runs: dict) -> dict:
+    """Store a case joined from all its runs (run index -> result, :func:`merge_runs`) and
+    remove the runs' own files; returns the case's result."""
+    result = merge_runs([runs[r] for r in range(settings.step_runs)])
+    save_case(case_path(out_dir, settings, case), case, result)
+    for r in runs:
+        case_path(out_dir, settings, case, r).unlink(missing_ok=True)
+    return result
 
 
 def _post(reports, *report) -> None:

@@ -538,3 +538,14 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
     again = []
     run_sweep(split, tmp_path / "split", cache_dir=cache, progress=False, on_case_done=lambda c, x: again.append(c))
     assert again == []
+    # stopped after the last run was stored but before the join: the rerun joins, computes nothing
+    from harness.sweep import case_path, save_case
+
+    stopped = tmp_path / "stopped"
+    for k, a in enumerate(alone):
+        save_case(case_path(stopped, split, case, k), case, a)
+    computed = []
+    joined = run_sweep(split, stopped, cache_dir=tmp_path / "no-fmu", progress=False,
+                       on_case_done=lambda c, x: computed.append(c))[case]
+    assert computed == [] and not list((stopped / "cases").glob("*_run*"))
+    np.testing.assert_array_equal(joined["H"], r["H"])
