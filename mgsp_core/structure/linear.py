@@ -168,15 +168,12 @@ def free_base_transmissibility(rm: ReducedModel, f_hz: np.ndarray, free: tuple) 
     (indices into :data:`AXES`) left free instead of held: a massless base that the isolator's
     reaction cannot push along them (its force or moment there is zero), as the paper's test
     left the base's Z translation free for its thetaX input. Columns of free axes are nan."""
-    w = 2.0 * math.pi * np.asarray(f_hz, float)
     free = list(free)
     held = [k for k in range(6) if k not in free]
-    g = frequency_response(isolator_system(rm), f_hz)  # (24, 18, n_f)
-    # displacement input: the velocity and acceleration columns times j w and -w^2
-    g = g[:, :6] + 1j * w * g[:, 6:12] + (-(w**2)) * g[:, 12:18]
+    g = _per_base_displacement(frequency_response(isolator_system(rm), f_hz), f_hz)  # (24, 6, n_f)
     payload, reaction = g[:6], g[18:24]
-    out = np.full((6, 6, w.size), np.nan + 0j)
-    for k in range(w.size):
+    out = np.full((6, 6, g.shape[-1]), np.nan + 0j)
+    for k in range(g.shape[-1]):
         # the free axes move so that the reaction along them vanishes: R_ff x_f = -R_fh x_h
         x_f = -np.linalg.solve(reaction[np.ix_(free, free, [k])][..., 0], reaction[np.ix_(free, held, [k])][..., 0])
         out[:, held, k] = payload[:, held, k] + payload[:, free, k] @ x_f
@@ -195,7 +192,13 @@ def transmissibility(rm: ReducedModel, f_hz: np.ndarray, quantity: str = "displa
     order = {"displacement": 0, "velocity": 1, "acceleration": 2}
     if quantity not in order:
         raise ValueError(f"quantity = {quantity!r}: must be one of {sorted(order)}")
-    jw = 2j * math.pi * np.asarray(f_hz, float)
-    h = frequency_response(base_motion_system(rm), f_hz)
     k = 6 * order[quantity]
-    return h[k:k + 6, 0:6] + jw * h[k:k + 6, 6:12] + jw**2 * h[k:k + 6, 12:18]
+    return _per_base_displacement(frequency_response(base_motion_system(rm), f_hz)[k:k + 6], f_hz)
+
+
+def _per_base_displacement(h: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
+    """The response (n_out, 18, n_f) to the base's displacement, velocity and acceleration
+    inputs folded into the response per unit base displacement (n_out, 6, n_f) of a sine:
+    the velocity and acceleration columns times j w and (j w)^2."""
+    jw = 2j * math.pi * np.asarray(f_hz, float)
+    return h[:, 0:6] + jw * h[:, 6:12] + jw**2 * h[:, 12:18]
