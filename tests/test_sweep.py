@@ -486,6 +486,42 @@ def test_presets_rotational_level_keeps_the_undamped_resonance_elastic(preset, t
         assert (worst < leg.hinge.yield_strain) is inside
 
 
+@pytest.mark.parametrize("preset", [QUICK, PAPER], ids=["quick", "paper"])
+def test_presets_levels_pass_the_contact_guard_at_the_undamped_resonance(preset):
+    """The simulator refuses a step whose wall speed its DEM step cannot resolve. At each
+    preset's levels, even the undamped zero-fill resonance (|H| about 300, the largest steady
+    response a case can have; particles only damp it) moves the cell walls slower than the
+    guard admits at the preset's particles, with a factor of at least 1.5 to spare: the guard
+    as the simulator evaluates it (rigid and modal parts of the top platform's velocity, the
+    farthest cell of the platform), over 29-32 Hz every 1e-4 Hz. (At the earlier 10 steps per
+    contact the quick preset's X input failed this, and mgsp sweep with it.)"""
+    from harness.presets import fmu_design
+    from harness.sweep import Case
+    from mgsp_core.coupled.simulator import resolved_speed, wall_speed
+    from mgsp_core.particles.bed import choose_time_step
+    from mgsp_core.particles.honeycomb import honeycomb_layout
+    from mgsp_core.structure.linear import _modal_gain
+    from mgsp_core.structure.modal import reduced_model
+
+    assert not preset.levels, "the presets use one level per axis"
+    design = fmu_design(Case("z", max(preset.fills)).parameters(preset))
+    rm = reduced_model(design)
+    limit = resolved_speed(choose_time_step(design.particles))
+    layout = honeycomb_layout(design.top_platform, design.geometry)
+    cells = np.zeros((len(layout.centres_m), 3))
+    cells[:, :2] = np.asarray(layout.centres_m)[:, :2]
+    reach = float(np.max(np.linalg.norm(cells + rm.platform_centre_m - rm.ref_m, axis=1)))
+    f = np.linspace(29.0, 32.0, 30001)
+    w, gain = 2.0 * np.pi * f, _modal_gain(rm, f)
+    for axis in preset.inputs:
+        j = AXES.index(axis)
+        per_m = np.abs(rm.rigid_top[:, j])[:, None] + np.abs(rm.phi_top @ (gain * rm.participation[:, [j]]))
+        v_top = per_m * w * preset.amplitude(axis)
+        assert per_m[j].max() > 250, "the undamped peak is resolved"
+        speed = max(wall_speed(v_top[:, k], reach) for k in range(f.size))
+        assert 1.5 * speed < limit, (axis, speed, limit)
+
+
 def test_tolerance_draws_give_the_cross_axis_peaks(tmp_path, capsys):
     """`--draws 3` with a 1 % leg-stiffness tolerance: three builds as a grid dimension, each
     exact case on its own deviated design; their X/Z peaks (none in the symmetric design) and

@@ -20,6 +20,7 @@ particle energy kinetic plus gravitational plus contact-elastic.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,7 +31,11 @@ from mgsp_core.particles import kernels as dk
 from mgsp_core.structure.modal import ReducedModel, reduced_model
 from mgsp_core.validation import InputError
 
-__all__ = ["CoupledSimulator", "StepRefused", "MAX_STRUCTURAL_STEP_S", "RELAX_TIME_S"]
+if TYPE_CHECKING:
+    from mgsp_core.particles.bed import TimeStep
+
+__all__ = ["CoupledSimulator", "StepRefused", "MAX_STRUCTURAL_STEP_S", "MIN_CONTACT_STEPS", "RELAX_TIME_S",
+           "resolved_speed", "wall_speed"]
 
 #: longest sub-step of the modal equations without particles [s] (the ledger's quadrature)
 MAX_STRUCTURAL_STEP_S = 1e-4
@@ -47,6 +52,20 @@ RELAX_TIME_S = 0.005
 #: gives about 12 at 1 m/s, so this admits wall speeds up to about 77 m/s at 2e9 Pa and 13 m/s
 #: at 6e7 Pa (10 steps, the earlier bound, refused the quick preset's X case at 0.43 m/s)
 MIN_CONTACT_STEPS = 5.0
+
+
+def resolved_speed(ts: TimeStep) -> float:
+    """Largest impact speed [m/s] whose Hertz contact time is still >= MIN_CONTACT_STEPS DEM
+    steps, from the DEM's own Hertz time (particle-particle, the shorter contact) at its design
+    impact speed; t_H ~ v^(-1/5)."""
+    return ts.impact_speed_m_s * (ts.hertz_s / (MIN_CONTACT_STEPS * ts.time_step_s)) ** 5
+
+
+def wall_speed(v_top: np.ndarray, reach_m: float) -> float:
+    """The guard's bound on the cell walls' speed [m/s]: the top platform's velocity (6,)
+    [m/s, rad/s] at the payload CM, its translation plus its rotation times the cells' largest
+    distance from the CM `reach_m` [m]."""
+    return float(np.linalg.norm(v_top[:3]) + np.linalg.norm(v_top[3:]) * reach_m)
 
 
 class StepRefused(InputError):
@@ -98,20 +117,13 @@ class CoupledSimulator:
 
             self.bed = bed_from_design(design, frame_origin_m=rm.platform_centre_m)
             self._dt_dem = self.bed.dt  # the DEM's own choice, or design.particles.time_step_s
-            self._v_limit = self._resolved_speed(self._dt_dem)
+            self._v_limit = resolved_speed(self.bed.time_step)
             self._reach = float(np.max(np.linalg.norm(self.bed.geom.cell_pos - rm.ref_m, axis=1)))
             self._settle()
         self._e_struct0 = self.structure_energy()
         self._e_part0 = self.particle_energy()
 
     # ------------------------------------------------------------------ set-up
-    def _resolved_speed(self, dt: float) -> float:
-        """Largest impact speed [m/s] whose Hertz contact time is still >= MIN_CONTACT_STEPS dt,
-        from the DEM's own Hertz time (particle-particle, the shorter contact) at its design
-        impact speed; t_H ~ v^(-1/5)."""
-        ts = self.bed.time_step
-        return ts.impact_speed_m_s * (ts.hertz_s / (MIN_CONTACT_STEPS * dt)) ** 5
-
     def _shift_particles(self, u: np.ndarray) -> None:
         """Move every particle with its cell's rigid displacement u (6,) about the payload CM."""
         x, start = self.bed.arrays.x, self.bed.arrays.cell_start
@@ -201,7 +213,7 @@ class CoupledSimulator:
         if self.bed is None:
             return
         v_top = self._rig @ (np.abs(inp[1]) + np.abs(inp[2]) * h) + np.abs(self._phi @ self.qd)
-        speed = float(np.linalg.norm(v_top[:3]) + np.linalg.norm(v_top[3:]) * self._reach)
+        speed = wall_speed(v_top, self._reach)
         if speed > self._v_limit:
             raise StepRefused(
                 f"base motion too fast for the DEM time step: wall speed up to {speed:.3g} m/s in this "
