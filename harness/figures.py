@@ -189,11 +189,29 @@ def plot_cell_energy(result, path: str | Path) -> Path:
     return Path(path)
 
 
+def _level_axis_label(ds, input_axis: str) -> str:
+    """The level axis's label for an input: its kind and unit (from ``level_kind``)."""
+    rot = input_axis.startswith("r")
+    if ds["level"].attrs.get("level_kind") == "acceleration":
+        return "top platform rim's base acceleration amplitude [g]" if rot else "base acceleration amplitude [g]"
+    return f"base {'rotation' if rot else 'displacement'} amplitude [{'rad' if rot else 'm'}]"
+
+
+def levels_beyond(ds, input_axis: str, fill: float, grid_point: dict | None = None) -> np.ndarray:
+    """Per level (``ds["level"]`` order), whether the case of this input and fill (at
+    `grid_point` of any other grid dimension) leaves the operating envelope."""
+    if "within_envelope" not in ds:
+        return np.zeros(ds.sizes["level"], dtype=bool)
+    inside = ds["within_envelope"].sel(input=input_axis, fill=fill, **(grid_point or {}))
+    return ~inside.transpose("level", ...).values.astype(bool).reshape(ds.sizes["level"])
+
+
 def level_figures(ds, out_dir: str | Path) -> list[Path]:
     """With levels: per direct pair and fill the family of ``|H|`` over level
     (``family_<in>_fill<%>.png``), and per direct pair the characteristic curves, peak
     ``|H|`` and the equivalent damping ratios against level, one curve per fill
-    (``level_<in>.png``); returns the PNG paths."""
+    (``level_<in>.png``); members beyond the operating envelope are drawn dashed (family)
+    or crossed (curves); returns the PNG paths."""
     from harness.results import first_of_other_dims, level_characteristics
 
     plt = _pyplot()
@@ -201,29 +219,35 @@ def level_figures(ds, out_dir: str | Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     ch = level_characteristics(ds)
     rest = first_of_other_dims(ch["peak"], ("level", "fill", "input"))
-    unit = ds["level"].attrs.get("long_name", "level")
     f = ds["frequency"].values
+    levels = ds["level"].values.astype(float)
+
+    def inside(i, fill):
+        return ~levels_beyond(ds, i, fill, rest)
+
     paths = []
     for i in ds["input"].values:
+        unit = _level_axis_label(ds, i)
         for fill in ds["fill"].values:
             fig, ax = plt.subplots(figsize=(7.0, 4.5))
-            for v in ds["level"].values:
+            for v, ok in zip(ds["level"].values, inside(i, fill)):
                 mag = np.abs(ds["H"].sel(input=i, output=i, fill=fill, level=v, **rest).values)
                 has = np.isfinite(mag)
                 ax.semilogy(f[has], mag[has], lw=1.1, marker="o" if has.sum() <= 100 else None, ms=3,
-                            label=f"level {float(v):g}")
+                            ls="-" if ok else "--",
+                            label=f"{float(v):g}" + ("" if ok else " (beyond the envelope)"))
             ax.set_xlabel("frequency [Hz]")
             ax.set_ylabel(f"|{LABEL[i]}/{LABEL[i]}|")
             ax.set_title(f"{LABEL[i]} input, {100 * float(fill):g} % fill: the family over level", fontsize=9)
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8, title=textwrap.shorten(unit, 60), title_fontsize=7)
+            ax.legend(fontsize=8, title=unit, title_fontsize=7)
             fig.tight_layout()
             path = out_dir / f"family_{i}_fill{100 * float(fill):02.0f}.png"
             fig.savefig(path, dpi=120)
             plt.close(fig)
             paths.append(path)
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.0, 4.2))
-        levels = ds["level"].values.astype(float)
+        beyond_label = "beyond the operating envelope"
         for fill in ds["fill"].values:
             c = ch.sel(input=i, fill=fill, **rest)
             label = f"{100 * float(fill):g} % fill"
@@ -232,8 +256,13 @@ def level_figures(ds, out_dir: str | Path) -> list[Path]:
                       label=f"{label}, 1/(2|H|)")
             a2.loglog(levels, c["zeta_half_power"].values, marker="s", ls="--", color=line.get_color(),
                       label=f"{label}, half power")
+            out = ~inside(i, fill)
+            if out.any():
+                for ax, y in ((a1, c["peak"].values), (a2, c["zeta_peak"].values)):
+                    ax.loglog(levels[out], y[out], ls="none", marker="x", ms=10, color="k", label=beyond_label)
+                beyond_label = None
         for ax, name in ((a1, f"peak |{LABEL[i]}/{LABEL[i]}|"), (a2, "equivalent damping ratio")):
-            ax.set_xlabel(textwrap.shorten(unit, 60))
+            ax.set_xlabel(unit)
             ax.set_ylabel(name)
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7)

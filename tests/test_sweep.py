@@ -443,7 +443,7 @@ def test_envelope_marks_levels_beyond_the_limits(tmp_path):
     1e-3 m the resonant bellows stroke (about 300 x the base's) passes the 5 mm limit, the case
     is marked beyond the envelope in the Dataset, the summary (§) and the figures; at 1e-6 m it
     is within. The flexure strain is the rotation x d / (2 L) of the design's hinge."""
-    from harness.figures import figure_data
+    from harness.figures import figure_data, levels_beyond
     from harness.results import write_all
     from mgsp_core.config import default_design
 
@@ -463,6 +463,7 @@ def test_envelope_marks_levels_beyond_the_limits(tmp_path):
     assert "§" in high and "beyond the operating envelope" in high
     assert "§" not in text.split("## Level 1e-06")[1].split("## Level 0.001")[0]
     assert figure_data(ds, "z", "z", {"level": 1e-3}).beyond == {0.0}
+    np.testing.assert_array_equal(levels_beyond(ds, "z", 0.0), [False, True])  # dashed, crossed
 
 
 @pytest.mark.parametrize("preset", [QUICK, PAPER], ids=["quick", "paper"])
