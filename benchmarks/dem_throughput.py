@@ -1,9 +1,12 @@
 """DEM throughput benchmark: a shaken honeycomb patch, ours against LIGGGHTS 3.8.
 
-    python benchmarks/dem_throughput.py [--steps 20000] [--repeats 5] [--no-liggghts]
+    python benchmarks/dem_throughput.py [--steps 20000] [--repeats 5] [--cells 64] [--per-cell 60]
+                                        [--no-liggghts]
 
 Scenario (both codes identical): 64 hexagonal cells of the default honeycomb (9.525 mm
-across flats, 0.0508 mm foil, 10 mm core), 60 steel spheres of 2 mm in each (3840),
+across flats, 0.0508 mm foil, 10 mm core), 60 steel spheres of 2 mm in each (3840; the beds
+of the FMU's defaults are 19 cells of 77 at 93 % fill, of 15-20 at 25 %: ``--cells 19
+--per-cell 77``),
 E = 2e9 Pa, nu = 0.3, e = 0.6, mu = 0.3 (particle and wall), no rolling resistance,
 gravity -z, walls shaken in z at 1 mm / 30 Hz, dt = 1e-6 s, 20,000 steps, starting from
 the same settled beds at rest.  LIGGGHTS gets the restitution that gives the same damping
@@ -38,7 +41,6 @@ from mgsp_core.particles.cell_experiment import shake  # noqa: E402
 
 AMP = 1e-3
 FREQ = 30.0
-PER_CELL = 60
 
 
 def scenario_design():
@@ -50,8 +52,8 @@ def scenario_design():
     return dataclasses.replace(d, particles=p)
 
 
-def run_ours(design, cells, steps, repeats):
-    bed = patch_bed(design, cells, fill=0.5, per_cell=PER_CELL)
+def run_ours(design, cells, per_cell, steps, repeats):
+    bed = patch_bed(design, cells, fill=0.5, per_cell=per_cell)
     bed.prime()
     state = bed.get_state()
     shake(bed, 2, AMP, FREQ, 10)  # compile / load the cache
@@ -199,10 +201,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--cells", type=int, default=64, help="number of cells")
+    ap.add_argument("--per-cell", type=int, default=60, help="spheres per cell")
     ap.add_argument("--no-liggghts", action="store_true")
     a = ap.parse_args(argv)
     design = scenario_design()
-    bed, rates, powers = run_ours(design, 64, a.steps, a.repeats)
+    bed, rates, powers = run_ours(design, a.cells, a.per_cell, a.steps, a.repeats)
     print(f"ours: {bed.n_particles} particles in {bed.n_cells} cells, dt = {bed.dt:g} s, "
           f"{a.steps} steps, {a.repeats} repeats")
     print(f"  throughput median {np.median(rates):.4g} particle-steps/s "
@@ -213,14 +217,14 @@ def main(argv=None):
 
     nthreads = numba.get_num_threads()
     numba.set_num_threads(1)
-    _, r1, _ = run_ours(design, 64, a.steps, 3)
+    _, r1, _ = run_ours(design, a.cells, a.per_cell, a.steps, 3)
     numba.set_num_threads(nthreads)
     print(f"  one thread: median {np.median(r1):.4g} particle-steps/s "
           f"(min {r1.min():.4g}, max {r1.max():.4g}); machine load average "
           f"{__import__('os').getloadavg()[0]:.2f} on {__import__('os').cpu_count()} cores")
     print("  scaling (5000 steps):")
     for cells in (16, 32, 64):
-        b, r, _ = run_ours(design, cells, 5000, 3)
+        b, r, _ = run_ours(design, cells, a.per_cell, 5000, 3)
         print(f"    {cells:3d} cells, {b.n_particles:5d} particles: {np.median(r):.4g} particle-steps/s, "
               f"{b.n_particles * 5000 / np.median(r):.3f} s")
     exe = shutil.which("liggghts")

@@ -319,8 +319,8 @@ class Particles:
     """Damping particles in the honeycomb cells (steel balls; modulus softened for DEM).
 
     The true modulus of steel is about 200 GPa; 2 GPa keeps the Hertz contact time
-    (tens of microseconds) far below the excitation periods while allowing a 1e-6 s step,
-    and is converged: shaken beds dissipate within about 5 % of 2e10 Pa
+    (tens of microseconds) far below the excitation periods while allowing a DEM step of
+    about 3.2e-6 s (the automatic one, `time_step_s`), and is converged: shaken beds dissipate within about 5 % of 2e10 Pa
     (docs/studies/modulus-cells.md). 19 representative cells: more than the 14 that the
     paper preset's convergence study found enough (doubling 14 to 28 moved every peak by
     3.7 % or less, docs/studies/convergence-paper-preset.md).
