@@ -306,14 +306,21 @@ def level_table(ds) -> str:
     head = ["pair", "fill"] + [f"level {v:g}" for v in levels]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     rest = first_of_other_dims(ch["peak"], ("level", "fill", "input"))
+    beyond = False
     for i in ch["input"].values:
         for f in ch["fill"].values:
             c = ch.sel(input=i, fill=f, **rest)
-            cells = [f"{_fmt(float(c['peak'].sel(level=v)))} (ζ {float(c['zeta_peak'].sel(level=v)):.3g}"
-                     f" / {float(c['zeta_half_power'].sel(level=v)):.3g})" for v in levels]
+            cells = []
+            for v in levels:
+                out = "within_envelope" in ds and not bool(ds["within_envelope"].sel(input=i, fill=f, level=v, **rest))
+                beyond |= out
+                cells.append(f"{_fmt(float(c['peak'].sel(level=v)))}{'§' if out else ''} "
+                             f"(ζ {float(c['zeta_peak'].sel(level=v)):.3g} / {float(c['zeta_half_power'].sel(level=v)):.3g})")
             rows.append(f"| {LABEL[i]}/{LABEL[i]} | {100 * float(f):g} % | " + " | ".join(cells) + " |")
     rows += ["", f"Level: {ds['level'].attrs.get('long_name', '')}. Each cell: peak |H| (ζ from the peak "
-                 "height, 1/(2 |H|); ζ from the half-power band, nan where the steps do not bracket it)."]
+                 "height, 1/(2 |H|); ζ from the half-power band, nan where the steps do not bracket it)."
+             + (" § beyond the operating envelope (a bellows stroke or a flexure's strain past the "
+                "design's limit)." if beyond else "")]
     return "\n".join(rows)
 
 

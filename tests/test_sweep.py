@@ -462,6 +462,9 @@ def test_envelope_marks_levels_beyond_the_limits(tmp_path):
     high = text.split("## Level 0.001")[1].split("## The damper")[0]
     assert "§" in high and "beyond the operating envelope" in high
     assert "§" not in text.split("## Level 1e-06")[1].split("## Level 0.001")[0]
+    damper = next(r for r in text.split("## The damper over level")[1].splitlines() if r.startswith("| Z/Z"))
+    low_cell, high_cell = damper.split(" | ")[2:4]
+    assert "§" not in low_cell and "§" in high_cell
     assert figure_data(ds, "z", "z", {"level": 1e-3}).beyond == {0.0}
     np.testing.assert_array_equal(levels_beyond(ds, "z", 0.0), [False, True])  # dashed, crossed
 
