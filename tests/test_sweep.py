@@ -504,7 +504,7 @@ def test_presets_levels_pass_the_contact_guard_at_the_undamped_resonance(preset)
     from mgsp_core.coupled.simulator import resolved_speed, wall_speed
     from mgsp_core.particles.bed import choose_time_step
     from mgsp_core.particles.honeycomb import honeycomb_layout
-    from mgsp_core.structure.linear import _modal_gain
+    from mgsp_core.structure.linear import modal_transmissibility
     from mgsp_core.structure.modal import reduced_model
 
     assert not preset.levels, "the presets use one level per axis"
@@ -516,10 +516,11 @@ def test_presets_levels_pass_the_contact_guard_at_the_undamped_resonance(preset)
     cells[:, :2] = np.asarray(layout.centres_m)[:, :2]
     reach = float(np.max(np.linalg.norm(cells + rm.platform_centre_m - rm.ref_m, axis=1)))
     f = np.linspace(29.0, 32.0, 30001)
-    w, gain = 2.0 * np.pi * f, _modal_gain(rm, f)
+    w, h = 2.0 * np.pi * f, modal_transmissibility(rm, f)
     for axis in preset.inputs:
         j = AXES.index(axis)
-        per_m = np.abs(rm.rigid_top[:, j])[:, None] + np.abs(rm.phi_top @ (gain * rm.participation[:, [j]]))
+        rigid = rm.rigid_top[:, j][:, None]  # the guard adds the rigid and the modal parts' magnitudes
+        per_m = np.abs(rigid) + np.abs(h[:, j] - rigid)
         v_top = per_m * w * preset.amplitude(axis)
         assert per_m[j].max() > 250, "the undamped peak is resolved"
         speed = max(wall_speed(v_top[:, k], reach) for k in range(f.size))
