@@ -197,22 +197,13 @@ def _level_axis_label(ds, input_axis: str) -> str:
     return f"base {'rotation' if rot else 'displacement'} amplitude [{'rad' if rot else 'm'}]"
 
 
-def levels_beyond(ds, input_axis: str, fill: float, grid_point: dict | None = None) -> np.ndarray:
-    """Per level (``ds["level"]`` order), whether the case of this input and fill (at
-    `grid_point` of any other grid dimension) leaves the operating envelope."""
-    if "within_envelope" not in ds:
-        return np.zeros(ds.sizes["level"], dtype=bool)
-    inside = ds["within_envelope"].sel(input=input_axis, fill=fill, **(grid_point or {}))
-    return ~inside.transpose("level", ...).values.astype(bool).reshape(ds.sizes["level"])
-
-
 def level_figures(ds, out_dir: str | Path) -> list[Path]:
     """With levels: per direct pair and fill the family of ``|H|`` over level
     (``family_<in>_fill<%>.png``), and per direct pair the characteristic curves, peak
     ``|H|`` and the equivalent damping ratios against level, one curve per fill
     (``level_<in>.png``); members beyond the operating envelope are drawn dashed (family)
     or crossed (curves); returns the PNG paths."""
-    from harness.results import first_of_other_dims, level_characteristics
+    from harness.results import first_of_other_dims, level_characteristics, levels_beyond
 
     plt = _pyplot()
     out_dir = Path(out_dir)
@@ -221,21 +212,17 @@ def level_figures(ds, out_dir: str | Path) -> list[Path]:
     rest = first_of_other_dims(ch["peak"], ("level", "fill", "input"))
     f = ds["frequency"].values
     levels = ds["level"].values.astype(float)
-
-    def inside(i, fill):
-        return ~levels_beyond(ds, i, fill, rest)
-
     paths = []
     for i in ds["input"].values:
         unit = _level_axis_label(ds, i)
         for fill in ds["fill"].values:
             fig, ax = plt.subplots(figsize=(7.0, 4.5))
-            for v, ok in zip(ds["level"].values, inside(i, fill)):
+            for v, out in zip(ds["level"].values, levels_beyond(ds, i, fill, rest)):
                 mag = np.abs(ds["H"].sel(input=i, output=i, fill=fill, level=v, **rest).values)
                 has = np.isfinite(mag)
                 ax.semilogy(f[has], mag[has], lw=1.1, marker="o" if has.sum() <= 100 else None, ms=3,
-                            ls="-" if ok else "--",
-                            label=f"{float(v):g}" + ("" if ok else " (beyond the envelope)"))
+                            ls="--" if out else "-",
+                            label=f"{float(v):g}" + (" (beyond the envelope)" if out else ""))
             ax.set_xlabel("frequency [Hz]")
             ax.set_ylabel(f"|{LABEL[i]}/{LABEL[i]}|")
             ax.set_title(f"{LABEL[i]} input, {100 * float(fill):g} % fill: the family over level", fontsize=9)
@@ -256,7 +243,7 @@ def level_figures(ds, out_dir: str | Path) -> list[Path]:
                       label=f"{label}, 1/(2|H|)")
             a2.loglog(levels, c["zeta_half_power"].values, marker="s", ls="--", color=line.get_color(),
                       label=f"{label}, half power")
-            out = ~inside(i, fill)
+            out = levels_beyond(ds, i, fill, rest)
             if out.any():
                 for ax, y in ((a1, c["peak"].values), (a2, c["zeta_peak"].values)):
                     ax.loglog(levels[out], y[out], ls="none", marker="x", ms=10, color="k", label=beyond_label)

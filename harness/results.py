@@ -299,6 +299,15 @@ def modal_table(ds) -> str:
     return "\n".join(rows)
 
 
+def levels_beyond(ds, input_axis: str, fill: float, grid_point: dict | None = None) -> np.ndarray:
+    """Per level (``ds["level"]`` order), whether the case of this input and fill (at
+    `grid_point` of any other grid dimension) leaves the operating envelope."""
+    if "within_envelope" not in ds:
+        return np.zeros(ds.sizes["level"], dtype=bool)
+    inside = ds["within_envelope"].sel(input=input_axis, fill=fill, **(grid_point or {}))
+    return ~inside.transpose("level", ...).values.astype(bool).reshape(ds.sizes["level"])
+
+
 def level_table(ds) -> str:
     """Markdown: per direct pair and fill, peak |H| and the two damping ratios at each level."""
     ch = level_characteristics(ds)
@@ -311,9 +320,8 @@ def level_table(ds) -> str:
         for f in ch["fill"].values:
             c = ch.sel(input=i, fill=f, **rest)
             cells = []
-            for v in levels:
-                out = "within_envelope" in ds and not bool(ds["within_envelope"].sel(input=i, fill=f, level=v, **rest))
-                beyond |= out
+            for v, out in zip(levels, levels_beyond(ds, i, f, rest)):
+                beyond |= bool(out)
                 cells.append(f"{_fmt(float(c['peak'].sel(level=v)))}{'§' if out else ''} "
                              f"(ζ {float(c['zeta_peak'].sel(level=v)):.3g} / {float(c['zeta_half_power'].sel(level=v)):.3g})")
             rows.append(f"| {LABEL[i]}/{LABEL[i]} | {100 * float(f):g} % | " + " | ".join(cells) + " |")

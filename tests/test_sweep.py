@@ -443,8 +443,8 @@ def test_envelope_marks_levels_beyond_the_limits(tmp_path):
     1e-3 m the resonant bellows stroke (about 300 x the base's) passes the 5 mm limit, the case
     is marked beyond the envelope in the Dataset, the summary (§) and the figures; at 1e-6 m it
     is within. The flexure strain is the rotation x d / (2 L) of the design's hinge."""
-    from harness.figures import figure_data, levels_beyond
-    from harness.results import write_all
+    from harness.figures import figure_data
+    from harness.results import levels_beyond, write_all
     from mgsp_core.config import default_design
 
     s = SweepSettings(preset="test", fills=(0.0,), inputs=("z",), excitation="stepped",
