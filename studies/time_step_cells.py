@@ -6,7 +6,8 @@
 The standard particle-damper experiment (:func:`mgsp_core.particles.cell_experiment.run_cell_experiment`,
 a patch of 7 cells of the built-in honeycomb shaken at 30 Hz, the design's 2e9 Pa) with the DEM
 step set to a fraction of the shorter of the Rayleigh and Hertz times from 0.05 to 0.5 (a
-decade; 0.1 is today's automatic step, 0.5 the largest the design accepts), for the beds of
+decade; 0.3 is the automatic step since this study, 0.1 the one before it, 0.5 the largest
+the design accepts), for the beds of
 ``studies/modulus_cells.py`` and two packing seeds each. Reported per case: the mean dissipated
 power over the second half [mW], its change against the smallest step, and the spread of the
 two seeds at the smallest step (the chaotic bed's own scatter, the yardstick a step change

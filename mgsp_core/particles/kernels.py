@@ -893,7 +893,7 @@ def _keep_cell_u(c, cell_u, dcx, dcy, dcz, u):
 #: parallel region costs ~10 us per step, and much more when the cores are shared. Measured
 #: through the FMU at its defaults (19 cells, 30 Hz 1e-4 m base Z, 2 quiet cores, three
 #: alternated pairs, docs/studies/speed-levers.md): at 93 % fill (1463 particles) two threads
-#: take 0.81 of one's wall time (38.8 against 47.8 s per simulated second), at 75 % (1064)
+#: take 0.79 of one's wall time (38.4 against 48.4 s per simulated second), at 75 % (1064)
 #: 0.99 (33.1 against 33.3); the result is bitwise the same
 PARALLEL_MIN_PARTICLES = 1400
 
