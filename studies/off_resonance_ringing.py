@@ -24,7 +24,7 @@ import numpy as np
 
 from harness.frf import fundamental
 from harness.presets import PAPER, fmu_design
-from harness.stepped import measure_stepped
+from harness.stepped import MIN_WINDOWS, measure_stepped, window_statistics
 from harness.sweep import Case
 from mgsp_core.coupled.simulator import CoupledSimulator
 
@@ -58,7 +58,8 @@ def line_phasor(t, x, freqs):
 
 
 def largest_line(t, x, f_step, band):
-    """(frequency [Hz], amplitude) of the largest line in band of x without its fundamental."""
+    """(frequency [Hz], amplitude, fundamental's amplitude) of the largest line in band of x
+    once its fundamental at f_step is removed (amplitudes in x's unit)."""
     z, _ = fundamental(t, x, f_step)
     w = 2 * np.pi * f_step
     r = x - (z.real * np.sin(w * t) + z.imag * np.cos(w * t))
@@ -73,15 +74,13 @@ def largest_line(t, x, f_step, band):
 
 
 def stop_after(H, tol):
-    """Windows after which the dwell rule's two tests hold on the per-window estimates H."""
-    for m in range(4, H.size + 1):
-        half = H[m // 2:m]
-        mean = half.mean()
-        se = abs(half.std(ddof=1)) / np.sqrt(half.size) / abs(mean)
-        q = half.size // 2
-        drift = abs(half[:q].mean() - half[q:].mean()) / abs(mean)
-        if se <= tol and drift <= tol:
-            return m, mean
+    """Windows after which the dwell rule's two tests (:func:`harness.stepped.window_statistics`)
+    hold on the per-window estimates H, and the estimate there (None and the estimate over
+    all windows where they never hold)."""
+    for m in range(MIN_WINDOWS, H.size + 1):
+        first, uncertainty, drift = window_statistics(H[:m, None])
+        if uncertainty <= tol and drift <= tol:
+            return m, H[first:m].mean()
     return None, H[H.size // 2:].mean()
 
 
