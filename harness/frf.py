@@ -5,7 +5,9 @@
 * :func:`transmissibility` -- the paper's transmissibility: the FRF between output and
   input records of the same kind (displacement over displacement, rad over rad).
 * :func:`fundamental`, :func:`stepped_sine_frf` -- amplitude and phase of the
-  fundamental in each measure window of a stepped sine, and the FRF at the steps.
+  fundamental in each measure window of a stepped sine, and the FRF at the steps;
+  :func:`ringing_lines` -- the strongest other spectral lines of a step (modes ringing on
+  after the glide), which both can fit beside the fundamental.
 * :func:`find_frf_peaks` -- peaks of ``|H|`` with optional parabolic interpolation.
 * :func:`modal_parameters` -- natural frequency and damping ratio per peak from the
   LSCF poles of the ``sdypy-EMA`` package (imported on first use).
@@ -20,7 +22,7 @@ import io
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import signal
+from scipy import fft, signal
 
 ESTIMATORS = ("H1", "H2")
 RECORD_KINDS = ("displacement", "velocity", "acceleration")
@@ -273,14 +275,17 @@ def transmissibility(base, response, dt, kind="displacement", settings=WelchSett
 # ------------------------------------------------------------------------ stepped sine
 
 
-def fundamental(t, record, frequency):
+def fundamental(t, record, frequency, lines=()):
     """Least-squares fundamental of `record` at a known frequency.
 
     Fits ``a sin(omega t) + b cos(omega t) + c`` with ``omega = 2 pi frequency`` and
     returns the phasor ``Z = a + i b``, so that the fundamental is
     ``Im(Z exp(i omega t)) = |Z| sin(omega t + angle(Z))``. The fit is exact for a
     sinusoid plus offset over any window length; harmonics are rejected exactly when
-    the window holds an integer number of cycles.
+    the window holds an integer number of cycles. With `lines`, a sinusoid at each of their
+    frequencies whose amplitude may change linearly over the window is fitted too, so that
+    modes ringing on there, decaying, do not leak into the fundamental; the fit is then
+    exact for the sinusoids (the lines' amplitudes linear in time) plus offset.
 
     Parameters
     ----------
@@ -290,6 +295,9 @@ def fundamental(t, record, frequency):
         Signal(s) on those samples.
     frequency : float
         Known frequency [Hz], > 0.
+    lines : array_like, shape (n_lines,), optional
+        Frequencies of further lines fitted with it [Hz], each > 0 and not `frequency`; nan
+        entries are ignored. Needs n >= 4 + 4 n_lines samples.
 
     Returns
     -------
@@ -305,16 +313,80 @@ def fundamental(t, record, frequency):
     if t.ndim != 1 or record.shape[-1] != t.size or t.size < 4:
         raise ValueError(f"record must have shape (n,) or (n_out, n) with n = t.size >= 4, "
                          f"got record {record.shape} and t {t.shape}")
-    omega_t = 2.0 * np.pi * frequency * (t - t[0])
-    basis = np.column_stack([np.sin(omega_t), np.cos(omega_t), np.ones_like(t)])
-    coef, *_ = np.linalg.lstsq(basis, record.T, rcond=None)
+    lines = np.asarray(lines, dtype=float).reshape(-1)
+    lines = lines[~np.isnan(lines)]
+    if not (np.all(np.isfinite(lines) & (lines > 0) & (lines != frequency)) and t.size >= 4 + 4 * lines.size):
+        raise ValueError(f"lines must be finite numbers > 0 Hz other than frequency = {frequency!r} Hz "
+                         f"(and n >= 4 + 4 n_lines samples), got {lines.tolist()!r}")
+    coef, basis = _sine_fit(t, record, (frequency,), lines)
     residual_rms = np.sqrt(np.mean((record.T - basis @ coef) ** 2, axis=0))
     # Shift the phase reference from t[0] back to t = 0.
     phasor = (coef[0] + 1j * coef[1]) * np.exp(-2j * np.pi * frequency * t[0])
     return phasor, residual_rms
 
 
-def stepped_sine_frf(t, x, y, step_frequency, measure_slices):
+def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count):
+    """The strongest spectral lines of `record` other than its fundamental that can be fitted.
+
+    The fundamental at `frequency` (and an offset) and the lines found so far are removed by
+    least squares (:func:`fundamental`); the largest local maximum of the rest's Hann-windowed
+    power spectrum (summed over the rows, zero-padded to at least four times the record,
+    refined by the parabola through the logarithm of its bin and its neighbours), at or above
+    `lowest_hz` and at least `separation_hz` from every line found, is the next line, up to
+    `count` lines. The search ends early where that maximum lies within `separation_hz` of
+    `frequency`: it cannot be told from the fundamental in a window.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times [s], uniform, n >= 8.
+    record : array_like, shape (n,) or (n_out, n)
+        Signal(s) of one unit on those samples.
+    frequency : float
+        The fundamental's frequency [Hz], > 0.
+    separation_hz : float
+        Least distance of a line from `frequency` and from another line [Hz], > 0.
+    lowest_hz : float
+        Lowest frequency of a line [Hz], >= 0.
+    count : int
+        Most lines, >= 0.
+
+    Returns
+    -------
+    ndarray, shape (count,)
+        The lines' frequencies [Hz] in the order found, nan-padded.
+    """
+    t = np.asarray(t, dtype=float)
+    record = np.atleast_2d(np.asarray(record, dtype=float))
+    if t.ndim != 1 or record.shape[-1] != t.size or t.size < 8:
+        raise ValueError(f"record must have shape (n,) or (n_out, n) with n = t.size >= 8, "
+                         f"got record {record.shape} and t {t.shape}")
+    if not (np.isfinite(separation_hz) and separation_hz > 0 and np.isfinite(lowest_hz) and lowest_hz >= 0):
+        raise ValueError(f"separation_hz must be > 0 and lowest_hz >= 0 Hz, got {separation_hz!r} and "
+                         f"{lowest_hz!r}")
+    n = fft.next_fast_len(4 * t.size, real=True)
+    bins = fft.rfftfreq(n, t[1] - t[0])
+    window = signal.windows.hann(t.size, sym=False)
+    lines = np.full(count, np.nan)
+    for j in range(count):
+        coef, basis = _sine_fit(t, record, (frequency,), lines[:j])
+        power = (np.abs(fft.rfft((record.T - basis @ coef).T * window, n)) ** 2).sum(axis=0)
+        k = np.arange(1, power.size - 1)
+        free = (bins[k] >= lowest_hz) & np.all(np.abs(bins[k, None] - lines[None, :j]) >= separation_hz, axis=1)
+        peaks = k[(power[k] > power[k - 1]) & (power[k] >= power[k + 1]) & free]
+        if peaks.size == 0:
+            break
+        k = peaks[np.argmax(power[peaks])]
+        left, mid, right = np.log(power[k - 1:k + 2] + np.finfo(float).tiny)
+        curvature = left - 2 * mid + right
+        line = bins[k] + (0.5 * (left - right) / curvature if curvature < 0 else 0.0) * (bins[1] - bins[0])
+        if abs(line - frequency) < separation_hz:
+            break
+        lines[j] = line
+    return lines
+
+
+def stepped_sine_frf(t, x, y, step_frequency, measure_slices, lines=None):
     """FRF at each step of a stepped sine from its measure windows.
 
     Parameters
@@ -330,6 +402,9 @@ def stepped_sine_frf(t, x, y, step_frequency, measure_slices):
     measure_slices : array_like of int, shape (n_steps, 2)
         ``[start, stop)`` sample indices of each measure window
         (``SteppedSine.measure_slices``).
+    lines : array_like, shape (n_steps, n_lines), optional
+        Further lines fitted with each step's fundamental [Hz] (:func:`fundamental`), nan
+        where none (``SteppedRecord.lines_hz``); None: none at any step.
 
     Returns
     -------
@@ -342,10 +417,14 @@ def stepped_sine_frf(t, x, y, step_frequency, measure_slices):
     if measure_slices.shape != (step_frequency.size, 2):
         raise ValueError(f"measure_slices must have shape (n_steps, 2) = "
                          f"({step_frequency.size}, 2), got {measure_slices.shape}")
+    lines = np.empty((step_frequency.size, 0)) if lines is None else np.asarray(lines, dtype=float)
+    if lines.ndim != 2 or lines.shape[0] != step_frequency.size:
+        raise ValueError(f"lines must have shape (n_steps, n_lines) with n_steps = {step_frequency.size}, "
+                         f"got {lines.shape}")
     zx, zy, distortion = [], [], []
-    for f, (start, stop) in zip(step_frequency, measure_slices):
-        px, _ = fundamental(t[start:stop], x[start:stop], f)
-        py, ry = fundamental(t[start:stop], y[..., start:stop], f)
+    for f, (start, stop), g in zip(step_frequency, measure_slices, lines):
+        px, _ = fundamental(t[start:stop], x[start:stop], f, g)
+        py, ry = fundamental(t[start:stop], y[..., start:stop], f, g)
         zx.append(px)
         zy.append(py)
         distortion.append(ry / (np.abs(py) / np.sqrt(2.0)))
@@ -458,6 +537,24 @@ def modal_parameters(frequency, H, approx_frequency, f_lower, f_upper,
 
 
 # ------------------------------------------------------------------------ internals
+
+
+def _sine_fit(t, record, frequencies, lines):
+    """Least-squares fit of `record` ((n,) or (n_out, n)) by sinusoids at `frequencies` [Hz],
+    sinusoids at `lines` [Hz] whose amplitude may change linearly over the record (a decaying
+    mode, to first order), and an offset: the coefficients (a_0, b_0, ..., c), the fundamental's
+    first, and the basis (n, n_coefficients)."""
+    columns = []
+    for f in frequencies:
+        omega_t = 2.0 * np.pi * f * (t - t[0])
+        columns += [np.sin(omega_t), np.cos(omega_t)]
+    for g in lines:
+        omega_t = 2.0 * np.pi * g * (t - t[0])
+        ramp = (t - t[0]) / (t[-1] - t[0]) - 0.5
+        columns += [np.sin(omega_t), np.cos(omega_t), ramp * np.sin(omega_t), ramp * np.cos(omega_t)]
+    basis = np.column_stack(columns + [np.ones_like(t)])
+    coef, *_ = np.linalg.lstsq(basis, record.T, rcond=None)
+    return coef, basis
 
 
 def _check_records(x, y, dt):

@@ -355,6 +355,8 @@ class SweepSettings:
         for k, off in (("peak_resolution_hz", 0.0), ("step_runs", 1)):
             if d[k] == off:  # the key of the settings before the field existed
                 d.pop(k)
+        if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:
+            d["step_line"] = "largest"  # the dwell rule fits each step's line (harness.stepped)
         return d
 
     def digest(self) -> str:

@@ -87,6 +87,8 @@ def assemble(results: dict, settings: SweepSettings):
     within = np.ones(shape_case, dtype=bool)
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
                 (("step_uncertainty", "step_drift", "step_dwell_s") if stepped else ())}
+    if stepped:  # the lines fitted beside each step's fundamental (harness.stepped)
+        lines = np.full(shape_case + [np.shape(first["step_lines_hz"])[0], freq.size], np.nan)
     settled = np.zeros(shape_case + [freq.size], dtype=bool)
     measured = np.zeros(shape_case + [freq.size], dtype=bool)
     exact = np.zeros(shape_case, dtype=bool)
@@ -104,6 +106,7 @@ def assemble(results: dict, settings: SweepSettings):
             per_step[k][idx + (at,)] = r[k]
         if stepped:
             settled[idx + (at,)] = r["step_settled"]
+            lines[idx][:, at] = r["step_lines_hz"]
         measured[idx + (at,)] = True
         exact[idx] = r.get("exact", False)
     dims_case = grid_names + levels + ["fill", "input"]
@@ -139,6 +142,9 @@ def assemble(results: dict, settings: SweepSettings):
                          "cases' steps when peaks are refined; H is nan elsewhere)"})
         ds["step_dwell_s"] = (dims_step, per_step["step_dwell_s"], {
             "long_name": "time spent at the step frequency", "units": "s"})
+        ds["step_lines_hz"] = (dims_case + ["line", "frequency"], lines, {
+            "long_name": "frequencies of the lines (modes ringing on after the glide) fitted beside the step's "
+                         "fundamental; nan where none was (harness.stepped)", "units": "Hz"})
     ds["frequency"].attrs["units"] = "Hz"
     ds["fill"].attrs.update(units="1", long_name="fill fraction")
     if levels:

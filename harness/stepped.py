@@ -25,6 +25,17 @@ A :class:`DwellRule` says how many windows a step measures:
 
   and the dwell ends there or at the longest dwell allowed, whichever comes first.
 
+  A glide leaves the lightly damped modes ringing at their own frequency, and within a step
+  the ringing decays only at their rate; fitted by the fundamental alone, it reads as
+  window-to-window noise. So with a tolerance > 0, after each window the step's largest
+  other spectral lines, up to `RINGING_LINES` (:func:`harness.frf.ringing_lines`, over the
+  judged outputs from the step's start), are fitted beside the fundamental in every window
+  of the step and in its estimate (``SteppedRecord.lines_hz``), as long as each lies at
+  least `LINE_SEPARATION_CYCLES` cycles per window from the step frequency and from the
+  others, and at least one cycle per window above 0 Hz; the search ends at the first line
+  that lies closer to the step frequency: it cannot be told apart from the fundamental in a
+  window (at a resonant step, none is fitted).
+
 Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
 of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
 
@@ -55,7 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.excitation import ContinuousSine, Excitation, check_below_nyquist, concatenate
-from harness.frf import fundamental
+from harness.frf import fundamental, ringing_lines
 from mgsp_core.validation import check_integer, check_positive, check_range, fail
 
 __all__ = ["DwellRule", "PeakRefinement", "SteppedRecord", "SteppedSine", "cycles", "measure_stepped",
@@ -169,6 +180,9 @@ class SteppedRecord:
         The step met the tolerance (all True with a tolerance of 0).
     dwell_s : ndarray, shape (n_steps,)
         Time spent at each step frequency, settle included [s].
+    lines_hz : ndarray, shape (n_steps, RINGING_LINES)
+        The lines fitted with each step's fundamental [Hz] (module text), nan-padded (all nan
+        with a tolerance of 0); pass them to :func:`harness.frf.stepped_sine_frf`.
     """
 
     excitation: Excitation
@@ -180,10 +194,18 @@ class SteppedRecord:
     drift: np.ndarray
     settled: np.ndarray
     dwell_s: np.ndarray
+    lines_hz: np.ndarray
 
 
 #: fewest windows of a step with a tolerance > 0
 MIN_WINDOWS = 4
+#: least distance of a fitted line from the step frequency and from another line [cycles per
+#: measure window]; the off-resonance ringing study (docs/studies/off-resonance-ringing.md)
+#: separated lines 0.9 and 1.6 cycles per window away
+LINE_SEPARATION_CYCLES = 0.5
+#: most lines fitted beside a step's fundamental: on the linear model the glides leave two
+#: modes ringing in Z/Z, the suspension's and a higher one (docs/studies/stepped-dwell-linear.md)
+RINGING_LINES = 2
 
 
 def cycles(seconds, frequency, least):
@@ -297,22 +319,34 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         fail("judged", judged, "give at least one output row")
     if refine is not None:
         _check_refinement(refine, judged)
-    outputs = [np.asarray(initial_output, dtype=float)[:, None]]
+    # column i of the outputs' parts, stacked, is the output at sample i (t_i); ends[j] is the
+    # samples of the blocks run up to part j
+    outputs, played, ends = [np.asarray(initial_output, dtype=float)[:, None]], [], [0]
 
     def run(block):
         outputs.append(np.asarray(advance(np.vstack([block.displacement, block.velocity,
                                                      block.acceleration])), dtype=float))
+        played.append(block)
+        ends.append(ends[-1] + block.time.size)
 
-    def window_h(window, f):
-        # outputs at the window's samples: the last of the chunk before, then this one's
-        y = np.hstack([outputs[-2][judged, -1:], outputs[-1][judged, :-1]])
-        px, _ = fundamental(window.time, window.displacement, f)
-        py, _ = fundamental(window.time, y, f)
-        return py / px
+    def windows_h(step_start, bounds, f, fit_lines):
+        # the step's samples from its first block on (a step starts at a block's start)
+        j = ends.index(step_start)
+        t = np.concatenate([b.time for b in played[j:]])
+        x = np.concatenate([b.displacement for b in played[j:]])
+        y = np.hstack([outputs[j][judged, -1:]] + [o[judged] for o in outputs[j + 1:]])[:, :t.size]
+        window_s = (bounds[1] - bounds[0]) * dt
+        lines = ringing_lines(t, y, f, LINE_SEPARATION_CYCLES / window_s, 1.0 / window_s, RINGING_LINES) \
+            if fit_lines else np.full(RINGING_LINES, np.nan)
+        h = []
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            w = slice(a - step_start, b - step_start)
+            h.append(fundamental(t[w], y[:, w], f, lines)[0] / fundamental(t[w], x[w], f, lines)[0])
+        return np.array(h), lines
 
     row = None if refine is None else judged.index(refine.output)
     frequencies, blocks, steps = _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule,
-                                               run, window_h, progress, refine, row)
+                                               run, windows_h, progress, refine, row)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
     order = np.argsort(frequencies, kind="stable")
@@ -404,7 +438,7 @@ def _check_refinement(refine: PeakRefinement, judged):
     check_integer("PeakRefinement.max_steps", refine.max_steps, 0)
 
 
-def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, run=None, window_h=None,
+def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, run=None, windows_h=None,
                   progress=None, refine=None, row=None):
     """The one sequencing of a stepped sine's blocks: per step the glide to it (after the
     first), the settle dwell and the measure windows (:func:`_measure_windows`).
@@ -415,9 +449,12 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         As in :func:`measure_stepped` (checked here).
     run : callable(Excitation), optional
         Called with every block in order: the system moves through it.
-    window_h : callable(Excitation, float) -> ndarray, optional
-        The judged transmissibilities of the measure window just run at a frequency [Hz];
-        needed with a tolerance > 0 or a refinement.
+    windows_h : callable(int, list of int, float, bool) -> (ndarray, ndarray), optional
+        ``windows_h(step_start, bounds, f, fit_lines)``: the judged transmissibilities
+        (n_windows, n_judged) of the step that began at sample `step_start`, in its windows
+        ``[bounds[i], bounds[i + 1])`` at `f` [Hz], and the lines fitted with them [Hz]
+        (RINGING_LINES, nan-padded; all nan without `fit_lines`); needed with a tolerance > 0
+        or a refinement.
     progress : callable(int, int, float), optional
         As in :func:`measure_stepped`.
     refine : PeakRefinement, optional
@@ -432,14 +469,14 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     blocks : list of Excitation
         The record's blocks in order.
     steps : dict
-        ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``
-        as in :class:`SteppedRecord`, in run order.
+        ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``,
+        ``lines_hz`` as in :class:`SteppedRecord`, in run order.
     """
     given = _checked(frequencies, dt, rule)
     settle_given, measure_given = list(rule.settle_cycles), list(rule.measure_cycles)
     sine = ContinuousSine(given[0], dt, amplitude, amplitude_kind, rule.ramp_cycles / given[0])
     blocks, run_f, measured = [], [], []
-    steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s")}
+    steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s", "lines_hz")}
 
     def play(block):
         blocks.append(block)
@@ -457,16 +494,16 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
                                                                                   refine.measure_s))
         if k:
             play(sine.glide(f, rule.transition_s))
-        t_step = sine.time
+        t_step, step_start = sine.time, sine.n_samples
         if settle:
             play(sine.dwell(settle / f))
         needs_h = refine is not None or rule.tolerance > 0
-        starts, first, estimate, *statistics = _measure_windows(sine, f, measure / f, t_step, rule, play,
-                                                                window_h if needs_h else None)
+        starts, first, estimate, *statistics = _measure_windows(sine, f, measure / f, t_step, step_start, rule,
+                                                                play, windows_h if needs_h else None)
         run_f.append(f)
         if refine is not None:
             measured.append((f, float(abs(estimate[row]))))
-        for name, value in zip(("uncertainty", "drift", "settled"), statistics):
+        for name, value in zip(("uncertainty", "drift", "settled", "lines_hz"), statistics):
             steps[name].append(value)
         steps["windows"].append(len(starts))
         steps["measure_slices"].append((starts[first], sine.n_samples))
@@ -477,15 +514,16 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         "measure_slices": np.array(steps["measure_slices"], dtype=int).reshape(-1, 2),
         "windows": np.array(steps["windows"], dtype=int), "uncertainty": np.array(steps["uncertainty"]),
         "drift": np.array(steps["drift"]), "settled": np.array(steps["settled"], dtype=bool),
-        "dwell_s": np.array(steps["dwell_s"])}
+        "dwell_s": np.array(steps["dwell_s"]), "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
 
 
-def _measure_windows(sine, f, window_s, t_step, rule: DwellRule, play, window_h):
+def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, play, windows_h):
     """Measure windows of `window_s` [s] at `f` [Hz] back to back until `rule` ends the step
-    that began at `t_step` [s]: after one window with a tolerance of 0, else when the step is
-    settled or the next window would pass the longest dwell (at least MIN_WINDOWS windows).
-    `window_h` (see :func:`_run_schedule`) is needed with a tolerance > 0; with a tolerance of 0
-    it gives the one window's estimate if given.
+    that began at `t_step` [s] and sample `step_start`: after one window with a tolerance of 0,
+    else when the step is settled or the next window would pass the longest dwell (at least
+    MIN_WINDOWS windows). `windows_h` (see :func:`_run_schedule`) is needed with a tolerance
+    > 0, which fits the step's lines (module text); with a tolerance of 0 it gives the one
+    window's estimate, without lines, if given.
 
     Returns
     -------
@@ -494,22 +532,26 @@ def _measure_windows(sine, f, window_s, t_step, rule: DwellRule, play, window_h)
     first : int
         Index of the first window of the estimate.
     estimate : ndarray or None
-        Mean judged transmissibilities of the estimate's windows (None without `window_h`).
+        Mean judged transmissibilities of the estimate's windows (None without `windows_h`).
     uncertainty, drift : float
         Of the estimate (nan with a tolerance of 0), see :func:`window_statistics`.
     settled : bool
+    lines_hz : ndarray, shape (RINGING_LINES,)
+        The lines fitted [Hz], nan-padded.
     """
-    starts, h = [], []
+    starts = []
     while True:
         starts.append(sine.n_samples)
-        window = play(sine.dwell(window_s))
+        play(sine.dwell(window_s))
         if rule.tolerance == 0:
-            return starts, 0, None if window_h is None else window_h(window, f), np.nan, np.nan, True
-        h.append(window_h(window, f))
-        first, uncertainty, drift = window_statistics(np.array(h))
+            estimate = None if windows_h is None else windows_h(step_start, [starts[0], sine.n_samples], f,
+                                                                False)[0][0]
+            return starts, 0, estimate, np.nan, np.nan, True, np.full(RINGING_LINES, np.nan)
+        h, lines = windows_h(step_start, starts + [sine.n_samples], f, True)
+        first, uncertainty, drift = window_statistics(h)
         done = len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance
         if done or (len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12)):
-            return starts, first, np.mean(h[first:], axis=0), uncertainty, drift, done
+            return starts, first, h[first:].mean(axis=0), uncertainty, drift, done, lines
 
 
 def _checked(frequencies, dt, rule: DwellRule) -> np.ndarray:

@@ -164,7 +164,8 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         ``max_kinetic_energy_j`` [J]; ``max_overlap_ratio``, the largest contact overlap over
         the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
-        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; the operating
+        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; ``step_lines_hz``
+        (``harness.stepped.RINGING_LINES``, n_f) [Hz], the lines fitted beside the fundamental, nan-padded; the operating
         envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
         a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
         [rad] over the run (simulated: from the FMU's outputs at every sample, transients
@@ -329,12 +330,13 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     ex = steps.excitation
     outputs = dict(zip(RECORDED, steps.outputs))
     y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
-    est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices)
+    est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices, steps.lines_hz)
     coherence = np.full(est.H.shape, np.nan)  # not defined for a fitted fundamental
     return _Measured(est.frequency, est.H, coherence, outputs, float(ex.time[-1]), _recorded_envelope(outputs),
                      per_step={
         "step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
-        "step_settled": steps.settled, "step_dwell_s": steps.dwell_s})
+        "step_settled": steps.settled, "step_dwell_s": steps.dwell_s,
+        "step_lines_hz": steps.lines_hz.T})
 
 
 def _run_linear(case: Case, s: SweepSettings) -> _Measured:
@@ -342,7 +344,7 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
     model of the case's design (its parameters and design file applied): no FMU, no particles.
     With a peak refinement, the steps it adds on the exact response at EXACT_RESOLUTION_HZ."""
     from harness.presets import EXACT_RESOLUTION_HZ, fmu_design
-    from harness.stepped import refined_frequencies
+    from harness.stepped import RINGING_LINES, refined_frequencies
     from mgsp_core.structure.linear import leg_transmissibility, transmissibility
     from mgsp_core.structure.modal import reduced_model
 
@@ -368,7 +370,8 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                      {"particle_dissipated_energy": zero, "particle_kinetic_energy": zero,
                       "particle_overlap_max": zero}, 0.0, envelope,
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
-                               "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n)},
+                               "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n),
+                               "step_lines_hz": np.full((RINGING_LINES, n), np.nan)},
                      exact=True)
 
 

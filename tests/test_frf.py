@@ -219,6 +219,45 @@ def test_fundamental_of_several_records():
     assert residual.shape == (2,), "one residual per record"
 
 
+def test_a_fitted_line_keeps_a_ringing_mode_out_of_the_fundamental():
+    """A 42 Hz fundamental and a 28.3 Hz line of the same amplitude in a 0.12 s window (as at
+    the off-resonance steps of docs/studies/off-resonance-ringing.md): the fundamental alone
+    absorbs part of the line; fitted with it, the phasor is exact."""
+    t = 3.7 + np.arange(0, 0.12, 2e-5)
+    x = 0.8 * np.sin(2 * np.pi * 42.0 * t + 0.3) + 0.8 * np.sin(2 * np.pi * 28.3 * t + 1.1) + 0.05
+    alone, _ = frf.fundamental(t, x, 42.0)
+    fitted, residual = frf.fundamental(t, x, 42.0, lines=[28.3])
+    expected = 0.8 * np.exp(0.3j)
+    assert abs(alone / expected - 1) > 0.02, "the line leaks into the fundamental fitted alone"
+    assert_close(fitted, expected, rtol=1e-9, quantity="fundamental fitted with the line")
+    assert residual < 1e-9, "two sinusoids and an offset are fitted exactly"
+    same, _ = frf.fundamental(t, x, 42.0, lines=[np.nan])
+    assert same == alone, "nan fits no line"
+    with pytest.raises(ValueError, match="lines"):
+        frf.fundamental(t, x, 42.0, lines=[42.0])
+
+
+def test_ringing_lines_finds_the_ringing_modes_and_stops_at_one_too_close():
+    """A decaying 28.3 Hz line (decay time 3.4 s) beside a 42 Hz fundamental and weaker noise, 1 s
+    of record, and a weaker 99.3 Hz one: both are located to a small fraction of the record's
+    1 Hz resolution, the stronger first; a fundamental within the separation of the largest
+    line ends the search (they cannot be told apart)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 1.0, 2e-5)
+    ring = 0.5 * np.exp(-t / 3.4) * np.sin(2 * np.pi * 28.3 * t)
+    x = np.vstack([np.sin(2 * np.pi * 42.0 * t) + ring + 0.01 * rng.standard_normal(t.size),
+                   0.1 * np.sin(2 * np.pi * 42.0 * t + 1.0) + 0.2 * ring])
+    lines = frf.ringing_lines(t, x, 42.0, separation_hz=5.0, lowest_hz=10.0, count=1)
+    assert lines.shape == (1,) and abs(lines[0] - 28.3) < 0.05, f"line found at {lines} Hz"
+    second = 0.05 * np.exp(-t / 2.0) * np.sin(2 * np.pi * 99.3 * t + 0.4)
+    lines = frf.ringing_lines(t, x + second, 42.0, separation_hz=5.0, lowest_hz=10.0, count=3)
+    assert abs(lines[0] - 28.3) < 0.05 and abs(lines[1] - 99.3) < 0.05, f"lines found at {lines} Hz"
+    near = frf.ringing_lines(t, np.sin(2 * np.pi * 31.0 * t) + ring + 0.1 * np.sin(2 * np.pi * 60.0 * t), 31.0,
+                             separation_hz=5.0, lowest_hz=10.0, count=2)
+    assert np.isnan(near).all(), \
+        "the largest line, 2.7 Hz from a 31 Hz fundamental, ends the search (the weaker one at 60 Hz is not fitted)"
+
+
 def test_stepped_sine_frf_is_exact_for_fir_in_steady_state():
     """Each measure window starts >= 7 cycles (>= 33 ms) after the ramp-up or the frequency
     glide ends, longer than the 4 ms memory of the 41-tap FIR at dt = 1e-4 s; so the output

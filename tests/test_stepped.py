@@ -24,13 +24,13 @@ DT = 1e-4
 F_N, ZETA = 30.0, 0.02
 
 
-def sdof_system():
+def sdof_system(zeta=ZETA):
     """Base-excited SDOF, absolute displacement over base displacement
     (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2), discretised (bilinear) at DT."""
     w = 2 * np.pi * F_N
-    a = np.array([[0.0, 1.0], [-w**2, -2 * ZETA * w]])
+    a = np.array([[0.0, 1.0], [-w**2, -2 * zeta * w]])
     b = np.array([[0.0], [1.0]])
-    c = np.array([[w**2, 2 * ZETA * w]])
+    c = np.array([[w**2, 2 * zeta * w]])
     return signal.cont2discrete((a, b, c, np.zeros((1, 1))), DT, method="bilinear")[:4]
 
 
@@ -63,17 +63,17 @@ def exact_response(system, f):
 STEPS = np.array([10.0, 26.0, 29.0, 30.0, 30.5, 31.0, 34.0, 60.0])
 
 
-def run(rule, noise=0.0):
-    system = sdof_system()
-    rec = measure_stepped(advancer(system, noise), [0.0], STEPS, DT, 1e-4, rule, [0])
+def run(rule, noise=0.0, zeta=ZETA, steps=STEPS):
+    system = sdof_system(zeta)
+    rec = measure_stepped(advancer(system, noise), [0.0], steps, DT, 1e-4, rule, [0])
     est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
-                           rec.step_frequency, rec.measure_slices)
-    return rec, est.H[0] / exact_response(system, STEPS) - 1.0
+                           rec.step_frequency, rec.measure_slices, rec.lines_hz)
+    return rec, est.H[0] / exact_response(system, rec.step_frequency) - 1.0
 
 
-def rule(tolerance, settle_s=0.1, max_dwell_s=4.0):
-    settle = np.maximum(np.ceil(settle_s * STEPS).astype(int), 3)
-    measure = np.maximum(np.ceil(0.1 * STEPS).astype(int), 3)
+def rule(tolerance, settle_s=0.1, max_dwell_s=4.0, steps=STEPS):
+    settle = np.maximum(np.ceil(settle_s * steps).astype(int), 3)
+    measure = np.maximum(np.ceil(0.1 * steps).astype(int), 3)
     return DwellRule(settle, measure, 0.05, 2, tolerance=tolerance, max_dwell_s=max_dwell_s)
 
 
@@ -173,14 +173,32 @@ def test_dwelling_until_steady_gives_the_steady_state_where_a_fixed_dwell_does_n
 
 
 def test_noise_is_averaged_and_reported():
-    """White output noise of 5 % of the base amplitude: a step dwells until the standard error
+    """White output noise of 10 % of the base amplitude: a step dwells until the standard error
     of its estimate is below the tolerance, and the error stays within a few of them."""
-    rec, err = run(rule(0.01), noise=5e-6)
+    rec, err = run(rule(0.01), noise=1e-5)
     quiet, _ = run(rule(0.01))
     assert rec.settled.all()
     assert rec.windows.sum() > quiet.windows.sum(), "noise makes the steps dwell longer"
     assert np.all(np.abs(err) <= 4 * np.maximum(rec.uncertainty, 0.0025)), \
         f"error {np.round(err, 4)} against the reported uncertainty {np.round(rec.uncertainty, 4)}"
+
+
+def test_off_resonance_steps_fit_the_ringing_mode_and_end_at_the_least_dwell():
+    """zeta = 1/600 (the structure's): each glide leaves the 30 Hz mode ringing for seconds
+    (decay time 3.2 s; after the resonant step, at 800 times the 70 Hz step's fundamental).
+    Off resonance the rule fits that line beside the fundamental, so the steps after a glide
+    end after the least four windows, within the tolerance of the exact steady state; the step
+    at the resonance, whose line cannot be told apart, fits none and dwells on. (The first
+    step starts from rest: nothing rings.)"""
+    steps = np.array([12.0, 45.0, 30.0, 70.0, 110.0])
+    rec, err = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
+    off = (np.abs(rec.step_frequency - F_N) > 5.0) & (rec.step_frequency != steps[0])
+    assert_close(rec.lines_hz[off, 0], F_N, atol=0.1, quantity="fitted line [Hz]")
+    assert (rec.windows[off] == 4).all() and rec.settled[off].all(), f"windows {rec.windows}"
+    assert np.abs(err[off]).max() < 0.02, f"relative error of H per step: {np.round(err, 4)}"
+    resonant = rec.step_frequency == F_N
+    assert np.isnan(rec.lines_hz[resonant]).all() and rec.windows[resonant].min() > 4, \
+        "the resonant step dwells until its transient has decayed"
 
 
 def test_longest_dwell_ends_an_unsettled_step():
