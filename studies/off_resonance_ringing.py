@@ -11,8 +11,10 @@ measure windows are re-estimated after the fact, once as the dwell rule does (th
 fundamental alone, :func:`harness.frf.fundamental`) and once with that line as a second
 least-squares frequency, and for both: the window-to-window scatter of H, the estimate
 over the second half of the windows, and after how many windows the preset's rule (standard
-error and drift within its tolerance, at least four windows) would have stopped. Nothing
-here changes the dwell rule; it measures what a line-aware estimator would change.
+error and drift within its tolerance, at least four windows) would have stopped. The study
+(docs/studies/off-resonance-ringing.md) was measured on the rule before it fitted lines
+itself (commit 85fe6c7); since 59c7fa7 the rule does (harness.stepped), so the record's
+off-resonance steps end after fewer windows and both re-estimates see only those.
 """
 
 from __future__ import annotations
