@@ -337,9 +337,12 @@ class SweepSettings:
 
     def estimator_label(self) -> str:
         """One line saying how the FRFs were estimated."""
-        if self.excitation == "stepped":
-            return ("ratio of the fundamentals (least squares at the step frequency) over the second half "
+        if self.excitation == "stepped" and self.settle_tolerance > 0:
+            return ("ratio of the fundamentals (least squares at the step frequency, with up to two ringing "
+                    "modes fitted beside it where they lie apart from it: step_lines_hz) over the second half "
                     "of each step's measure windows")
+        if self.excitation == "stepped":
+            return "ratio of the fundamentals (least squares at the step frequency) over each step's measure window"
         if self.estimator == "tfestimate":
             return (f"H1, Welch (Hamming, {self.n_segments} segments, 50 % overlap, MATLAB tfestimate "
                     f"defaults)")
