@@ -3,7 +3,8 @@
     python benchmarks/coupled_share.py [--fill 0.93] [--repeats 3] [--steps 300]
 
 The FMU's default design at the given fill (19 cells), driven as the FMU is by a 30 Hz,
-1e-4 m base Z sine from rest (a 20 ms ramp) at a 1e-4 s communication step. After `--steps`
+1e-4 m base Z sine from rest (:class:`harness.excitation.ContinuousSine`, a 20 ms C2 taper)
+at a 1e-4 s communication step. After `--steps`
 communication steps of warm-up, `--repeats` runs of `--steps` steps each are timed; then the
 structure's sub-steps alone (the same modal kernel with no particles,
 ``frf_benchmark.structure_substep_s``). Both are printed as wall seconds per simulated second.
@@ -26,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from frf_benchmark import structure_substep_s  # noqa: E402
 
+from harness.excitation import ContinuousSine  # noqa: E402
 from harness.presets import fmu_design  # noqa: E402
 from mgsp_core.coupled.simulator import CoupledSimulator  # noqa: E402
 
@@ -40,14 +42,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     sim = CoupledSimulator(fmu_design({"fill_fraction": a.fill}))
     n_sub = max(1, int(np.ceil(H / sim._dt_dem - 1e-9)))
+    sine = ContinuousSine(F, H, AMPLITUDE, ramp_s=RAMP).dwell((a.repeats + 1) * a.steps * H)
+    z = np.vstack([sine.displacement, sine.velocity, sine.acceleration])
     base = np.zeros((3, 6))
-    w = 2 * np.pi * F
 
     def run(first):
         for k in range(first, first + a.steps):
-            t = k * H
-            r = min(1.0, t / RAMP)
-            base[:, 2] = AMPLITUDE * r * np.array([np.sin(w * t), w * np.cos(w * t), -w * w * np.sin(w * t)])
+            base[:, 2] = z[:, k]
             sim.step(H, base)
 
     run(0)

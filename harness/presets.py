@@ -359,7 +359,7 @@ class SweepSettings:
             if d[k] == off:  # the key of the settings before the field existed
                 d.pop(k)
         if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:
-            d["step_line"] = "largest"  # the dwell rule fits each step's line (harness.stepped)
+            d["step_line"] = "largest"  # the dwell rule fits each step's ringing lines (harness.stepped)
         return d
 
     def digest(self) -> str:

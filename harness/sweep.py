@@ -164,9 +164,9 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         ``max_kinetic_energy_j`` [J]; ``max_overlap_ratio``, the largest contact overlap over
         the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
-        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; ``step_lines_hz``
-        (``harness.stepped.RINGING_LINES``, n_f) [Hz], the lines fitted beside the fundamental, nan-padded; the operating
-        envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
+        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; per step
+        (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
+        the fundamental, nan-padded; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
         a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
         [rad] over the run (simulated: from the FMU's outputs at every sample, transients
         included; exact: the steady-state amplitudes at the steps), and whether the stroke
