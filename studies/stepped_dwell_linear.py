@@ -1,6 +1,6 @@
 """How well does the stepped sine's dwell rule reach the steady state? A linear check.
 
-    python studies/stepped_dwell_linear.py          # about 2 min on one core
+    python studies/stepped_dwell_linear.py          # about 5 min on one core (2 min before the rule fitted lines)
 
 The paper preset's stepped sine (its 28 steps, least settle and window, tolerance and
 longest dwell) drives the linear reduced model of the built-in design (Z input to Z
