@@ -329,6 +329,10 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         played.append(block)
         ends.append(ends[-1] + block.time.size)
 
+    # the step whose window estimates are kept: (step start, lines, estimates); a window's
+    # estimate depends only on its samples and the lines, so it is reused while they stay
+    kept = [None, None, []]
+
     def windows_h(step_start, bounds, f, fit_lines):
         # the step's samples from its first block on (a step starts at a block's start)
         j = ends.index(step_start)
@@ -338,8 +342,10 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         window_s = (bounds[1] - bounds[0]) * dt
         lines = ringing_lines(t, y, f, LINE_SEPARATION_CYCLES / window_s, 1.0 / window_s, RINGING_LINES) \
             if fit_lines else np.full(RINGING_LINES, np.nan)
-        h = []
-        for a, b in zip(bounds[:-1], bounds[1:]):
+        if kept[0] != step_start or not np.array_equal(kept[1], lines, equal_nan=True):
+            kept[:] = step_start, lines, []
+        h = kept[2]
+        for a, b in zip(bounds[len(h):-1], bounds[len(h) + 1:]):
             w = slice(a - step_start, b - step_start)
             h.append(fundamental(t[w], y[:, w], f, lines)[0] / fundamental(t[w], x[w], f, lines)[0])
         return np.array(h), lines
