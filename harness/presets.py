@@ -48,6 +48,8 @@ PAPER_OUTPUTS = {"x": ("x", "y", "z"), "y": ("x", "y", "z"), "z": ("x", "y", "z"
 ESTIMATORS = ("tfestimate", "full-record")
 #: excitations (see SweepSettings.excitation)
 EXCITATIONS = ("swept", "stepped")
+#: orders in which a stepped sine runs its steps (see SweepSettings.direction)
+DIRECTIONS = ("up", "down")
 #: how excitation levels are given (see SweepSettings.levels)
 LEVEL_KINDS = ("displacement", "acceleration")
 #: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
@@ -89,7 +91,15 @@ class SweepSettings:
     tail_s : float
         Zero-input ring-down after the sweep [s] (part of the analysed record).
     frequencies_hz : tuple of float
-        Step frequencies [Hz] (stepped), each > 0 and below the Nyquist frequency.
+        Step frequencies [Hz] (stepped), each > 0 and below the Nyquist frequency; kept in
+        ascending order (`direction` says in which order they are run).
+    direction : str
+        Stepped: ``"up"`` runs the steps in ascending frequency, from rest at the lowest;
+        ``"down"`` in descending frequency, from rest at the highest (with `step_runs`, each
+        run from its own lowest or highest step). A particle damper's steady state near a
+        resonance depends on the path to it (docs/studies/sweep-direction.md: thetaZ at 93 %
+        fill, 28 Hz, about 8 % apart), so a pair of cases, up and down, brackets it. Results
+        hold the steps in ascending frequency either way.
     settle_s, measure_s : float
         Least settle time of a step and length of its measure windows [s] (stepped; each
         rounded up to whole cycles, at least 3).
@@ -161,6 +171,7 @@ class SweepSettings:
     tail_s: float = 1.0
     ramp_s: float = 0.02
     frequencies_hz: tuple = PAPER_STEPS_HZ
+    direction: str = "up"
     settle_s: float = 0.2
     measure_s: float = 0.1
     settle_tolerance: float = 0.02
@@ -226,6 +237,11 @@ class SweepSettings:
                 fail("step frequency", f, below_nyquist)
         if len(set(steps)) != len(steps):
             fail("frequencies_hz", steps, "must not repeat a value")
+        steps = tuple(sorted(steps))
+        check_choice("direction", self.direction, DIRECTIONS)
+        if self.direction != "up" and self.excitation != "stepped":
+            fail("direction", self.direction, "must be 'up' for a swept sine (it runs from f_start up to "
+                                              "f_end, the paper's Eq. 7)")
         if self.step_runs > 1:
             if self.excitation != "stepped":
                 fail("step_runs", self.step_runs, "must be 1 for a swept sine (one record)")
@@ -259,15 +275,21 @@ class SweepSettings:
             return self.f_start, self.f_end
         return min(self.frequencies_hz), max(self.frequencies_hz)
 
+    def run_order(self) -> tuple:
+        """The step frequencies [Hz] in the order they are run (`direction`)."""
+        return tuple(sorted(self.frequencies_hz, reverse=self.direction == "down"))
+
     def step_cycles(self) -> tuple:
-        """Settle and measure cycles of each step (``settle_s``, ``measure_s`` rounded up)."""
+        """Settle and measure cycles of each step of :meth:`run_order` (``settle_s``,
+        ``measure_s`` rounded up)."""
         from harness.stepped import cycles
 
-        return (cycles(self.settle_s, self.frequencies_hz, STEP_MIN_CYCLES),
-                cycles(self.measure_s, self.frequencies_hz, STEP_MIN_CYCLES))
+        return (cycles(self.settle_s, self.run_order(), STEP_MIN_CYCLES),
+                cycles(self.measure_s, self.run_order(), STEP_MIN_CYCLES))
 
     def dwell_rule(self):
-        """The stepped sine's :class:`harness.stepped.DwellRule` of these settings."""
+        """The stepped sine's :class:`harness.stepped.DwellRule` of these settings, for the steps
+        of :meth:`run_order`."""
         from harness.stepped import DwellRule
 
         settle, measure = self.step_cycles()
@@ -299,7 +321,8 @@ class SweepSettings:
         steps = f"{len(self.frequencies_hz)} steps" + (
             f" and more around each peak until it is located within {self.peak_resolution_hz:g} Hz"
             if self.peak_resolution_hz else "") + (
-            f" in {self.step_runs} independent runs of contiguous steps, each from rest" if self.step_runs > 1 else "")
+            f" in {self.step_runs} independent runs of contiguous steps, each from rest" if self.step_runs > 1 else "") + (
+            ", run downward (highest first)" if self.direction == "down" else "")
         return (f"stepped sine, {steps} {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
                 f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
                 f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step "
@@ -355,7 +378,7 @@ class SweepSettings:
             d.pop(k)  # the case's own coordinates, or no part of its result
         if d["level_kind"] == "displacement":  # the key of the settings before the field existed
             d.pop("level_kind")
-        for k, off in (("peak_resolution_hz", 0.0), ("step_runs", 1)):
+        for k, off in (("peak_resolution_hz", 0.0), ("step_runs", 1), ("direction", "up")):
             if d[k] == off:  # the key of the settings before the field existed
                 d.pop(k)
         if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:

@@ -324,7 +324,7 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
                                  case.parameters(s))
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     amplitude, kind = _base_amplitude(case, s)
-    steps = measure_stepped(advance, y0, s.frequencies_hz, s.output_interval_s, amplitude,
+    steps = measure_stepped(advance, y0, s.run_order(), s.output_interval_s, amplitude,
                             s.dwell_rule(), judged, amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation

@@ -172,6 +172,20 @@ def test_dwelling_until_steady_gives_the_steady_state_where_a_fixed_dwell_does_n
     assert (adaptive.uncertainty[adaptive.settled] <= 0.005).all()
 
 
+def test_a_downward_run_reaches_the_same_steady_state_on_a_linear_system():
+    """The steps run from the highest down: a linear system's steady state does not depend on
+    the path, so every step settles within the tolerance of the exact value as upward; the
+    record comes back in ascending frequency, and the first step run (the highest, from rest)
+    is the one whose record starts at t = 0."""
+    down = STEPS[::-1]
+    rec, err = run(rule(0.005, steps=down), steps=down)
+    np.testing.assert_array_equal(rec.step_frequency, STEPS)
+    assert rec.settled.all() and np.abs(err).max() < 0.01, f"relative error of H per step: {np.round(err, 4)}"
+    assert np.argmin(rec.measure_slices[:, 0]) == STEPS.size - 1, "the highest step is run first"
+    up, _ = run(rule(0.005))
+    assert not np.array_equal(rec.windows, up.windows), "the other path dwells otherwise"
+
+
 def test_noise_is_averaged_and_reported():
     """White output noise of 10 % of the base amplitude: a step dwells until the standard error
     of its estimate is below the tolerance, and the error stays within a few of them."""
@@ -348,12 +362,14 @@ def test_refinement_budget_and_errors():
                         refine=PeakRefinement(output=1))
 
 
-def test_measure_stepped_refines_the_peak_of_a_linear_system():
-    """Dwell until steady with a refinement on the discrete SDOF: the largest step lies within
-    0.1 Hz of the exact response's peak, its estimate within the tolerance of the exact value
-    there, and the steps come back in ascending frequency with their own settle records."""
+@pytest.mark.parametrize("order", [1, -1], ids=["up", "down"])
+def test_measure_stepped_refines_the_peak_of_a_linear_system(order):
+    """Dwell until steady with a refinement on the discrete SDOF, steps run upward or downward:
+    the largest step lies within 0.1 Hz of the exact response's peak, its estimate within the
+    tolerance of the exact value there, and the steps come back in ascending frequency with
+    their own settle records."""
     system = sdof_system()
-    coarse = np.array([10.0, 20.0, 26.0, 29.0, 33.0, 40.0, 60.0])
+    coarse = np.array([10.0, 20.0, 26.0, 29.0, 33.0, 40.0, 60.0])[::order]
     rule = DwellRule(np.full(coarse.size, 6), np.full(coarse.size, 3), 0.05, 2, tolerance=2e-3,
                      max_dwell_s=4.0)
     refine = PeakRefinement(output=0, resolution_hz=0.1, settle_s=0.2, measure_s=0.1)

@@ -44,6 +44,8 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
     (["--preset", "paper", "--step-runs", "2", "--peak-resolution", "0.1"],
      "step_runs = 2: must be 1 with peak_resolution_hz > 0"),
     (["--preset", "paper", "--step-runs", "0"], "step_runs = 0: must be an integer in [1, inf]"),
+    (["--direction", "down"], "direction = 'down': must be 'up' for a swept sine"),
+    (["--preset", "paper", "--set", "direction=sideways"], "direction = 'sideways': choose from up, down"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
     assert main(["sweep", "--out", str(tmp_path), *argv]) == 2
@@ -549,6 +551,26 @@ def test_tolerance_draws_give_the_cross_axis_peaks(tmp_path, capsys):
     bare = [a for a in args if a not in ("--set", "leg_stiffness_tolerance=0.01")]
     assert main(bare[:-3] + ["--out", str(tmp_path / "none"), "--no-progress"]) == 2
     assert "--draws = 3: needs a tolerance > 0" in capsys.readouterr().err
+
+
+@pytest.mark.fmu
+def test_a_downward_case_starts_from_rest_at_its_highest_step(tmp_path, cache):
+    """direction = down: the highest step is run first, from rest, so it holds bit for bit what
+    that step gives alone; the results hold the steps in ascending frequency; the case is not
+    the upward one (another digest, another path to the lower steps)."""
+    base = SweepSettings(preset="test", fills=(0.25,), inputs=("z",), excitation="stepped",
+                         frequencies_hz=(40.0, 50.0, 60.0), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
+                         transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4,
+                         parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7}, jobs=1).validated()
+    down = dataclasses.replace(base, direction="down").validated()
+    assert down.digest() != base.digest() and down.run_order() == (60.0, 50.0, 40.0)
+    (case, r), = run_sweep(down, tmp_path / "down", cache_dir=cache, progress=False).items()
+    (_, top), = run_sweep(dataclasses.replace(base, frequencies_hz=(60.0,)).validated(), tmp_path / "top",
+                          cache_dir=cache, progress=False).items()
+    (_, up), = run_sweep(base, tmp_path / "up", cache_dir=cache, progress=False).items()
+    np.testing.assert_array_equal(r["frequency"], [40.0, 50.0, 60.0])
+    np.testing.assert_array_equal(r["H"][:, -1:], top["H"])
+    assert not np.array_equal(r["H"][:, 0], up["H"][:, 0]), "40 Hz is reached from above, not from rest"
 
 
 @pytest.mark.fmu

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from harness.presets import (
+    DIRECTIONS,
     ESTIMATORS,
     EXCITATIONS,
     FMU_PARAMETERS,
@@ -52,6 +53,9 @@ def add_settings_arguments(p) -> None:
                    help="swept (the paper's Eq. 7 swept sine) or stepped (steady-state stepped sine)")
     p.add_argument("--frequencies", type=_floats, dest="frequencies_hz",
                    help="step frequencies [Hz], comma-separated (stepped)")
+    p.add_argument("--direction", choices=DIRECTIONS,
+                   help="up (default): run the steps in ascending frequency; down: descending (stepped; "
+                        "a particle damper's resonant steps depend on it)")
     p.add_argument("--settle", type=float, dest="settle_s", help="least settle time of each step [s] (stepped)")
     p.add_argument("--measure", type=float, dest="measure_s", help="measure window [s] (stepped)")
     p.add_argument("--tolerance", type=float, dest="settle_tolerance",
@@ -110,7 +114,7 @@ def settings_from_args(args):
     if args.config:
         s = apply_overrides(s, load_toml(args.config))
     direct = {}
-    for name in ("fills", "inputs", "excitation", "frequencies_hz", "settle_s", "measure_s",
+    for name in ("fills", "inputs", "excitation", "frequencies_hz", "direction", "settle_s", "measure_s",
                  "settle_tolerance", "max_dwell_s", "peak_resolution_hz", "step_runs", "levels", "level_kind", "f_start",
                  "f_end", "sweep_duration_s", "tail_s", "output_interval_s", "estimator", "n_segments",
                  "jobs"):
