@@ -1,19 +1,22 @@
 """DEM throughput benchmark: a shaken honeycomb patch, ours against LIGGGHTS 3.8.
 
     python benchmarks/dem_throughput.py [--steps 20000] [--repeats 5] [--cells 64] [--per-cell 60]
-                                        [--no-liggghts]
+                                        [--amplitude 1e-3] [--no-liggghts]
 
 Scenario (both codes identical): 64 hexagonal cells of the default honeycomb (9.525 mm
 across flats, 0.0508 mm foil, 10 mm core), 60 steel spheres of 2 mm in each (3840; the beds
 of the FMU's defaults are 19 cells of 77 at 93 % fill, of 15-20 at 25 %: ``--cells 19
 --per-cell 77``),
 E = 2e9 Pa, nu = 0.3, e = 0.6, mu = 0.3 (particle and wall), no rolling resistance,
-gravity -z, walls shaken in z at 1 mm / 30 Hz, dt = 1e-6 s, 20,000 steps, starting from
+gravity -z, walls shaken in z at 1 mm / 30 Hz (3.6 g: the beds fly, with well under one
+contact per particle; ``--amplitude 2e-4``, 0.7 g, keeps them dense and awake, about two
+per particle as the FMU's beds in motion have), dt = 1e-6 s, 20,000 steps, starting from
 the same settled beds at rest.  LIGGGHTS gets the restitution that gives the same damping
 coefficient as ours (its ``limitForce on`` clips the normal force at zero as we do) and one
 mesh of 64 separate cells 1 mm apart.  Reported: particle-steps per second (ours: median
 and spread over repeats, compilation excluded; LIGGGHTS: its loop time), the dissipated
-power over the second half of both, and our throughput at 16, 32 and 64 cells.
+power over the second half of both, the contacts per particle at the end of ours, and our
+throughput at 16, 32 and 64 cells.
 Nothing LIGGGHTS writes is kept (a temporary directory).
 """
 
@@ -39,7 +42,6 @@ from mgsp_core.particles import kernels as dk  # noqa: E402
 from mgsp_core.particles.bed import damping_beta, patch_bed  # noqa: E402
 from mgsp_core.particles.cell_experiment import shake  # noqa: E402
 
-AMP = 1e-3
 FREQ = 30.0
 
 
@@ -52,22 +54,23 @@ def scenario_design():
     return dataclasses.replace(d, particles=p)
 
 
-def run_ours(design, cells, per_cell, steps, repeats):
+def run_ours(design, cells, per_cell, steps, repeats, amp):
     bed = patch_bed(design, cells, fill=0.5, per_cell=per_cell)
     bed.prime()
     state = bed.get_state()
-    shake(bed, 2, AMP, FREQ, 10)  # compile / load the cache
+    shake(bed, 2, amp, FREQ, 10)  # compile / load the cache
     rates, powers = [], []
     half = steps // 2
     for _ in range(repeats):
         bed.set_state(state)
-        acc, _, _, w1 = shake(bed, 2, AMP, FREQ, half)
+        acc, _, _, w1 = shake(bed, 2, amp, FREQ, half)
         d_half = acc[1:].sum()
-        acc, _, _, w2 = shake(bed, 2, AMP, FREQ, steps - half, t0_s=half * bed.dt, acc=acc)
+        acc, _, _, w2 = shake(bed, 2, amp, FREQ, steps - half, t0_s=half * bed.dt, acc=acc)
+        contacts = sum(dk.cell_contacts(c, bed.arrays, bed.prm) for c in range(bed.n_cells)) / bed.n_particles
         rates.append(bed.n_particles * steps / (w1 + w2))
         powers.append((acc[1:].sum() - d_half) / ((steps - half) * bed.dt))
     bed.set_state(state)
-    return bed, np.array(rates), np.array(powers)
+    return bed, np.array(rates), np.array(powers), contacts
 
 
 def _stl(bed, spacing):
@@ -142,7 +145,7 @@ run {steps}
 """
 
 
-def run_liggghts(bed, design, steps, exe):
+def run_liggghts(bed, design, steps, exe, amp):
     p = design.particles
     tmp = Path(tempfile.mkdtemp(prefix="mgsp_liggghts_"))
     try:
@@ -169,7 +172,7 @@ def run_liggghts(bed, design, steps, exe):
         e_in = math.exp(beta * math.pi / math.sqrt(1 - beta * beta))
         half = steps // 2
         kw = dict(skin=0.1 * p.diameter_m, E=p.youngs_modulus_pa, nu=p.poisson_ratio, e=f"{e_in:.10f}",
-                  mu=p.friction, dt=bed.dt, g=design.structure.gravity_m_s2, amp=AMP,
+                  mu=p.friction, dt=bed.dt, g=design.structure.gravity_m_s2, amp=amp,
                   period=f"{1 / FREQ:.12g}", half=half, steps=steps)
         for limit in ("limitForce on", ""):
             (tmp / "in.bench").write_text(LIGGGHTS_INPUT.format(limit=limit, **kw))
@@ -203,12 +206,14 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--cells", type=int, default=64, help="number of cells")
     ap.add_argument("--per-cell", type=int, default=60, help="spheres per cell")
+    ap.add_argument("--amplitude", type=float, default=1e-3, help="shaking amplitude [m] (at 30 Hz)")
     ap.add_argument("--no-liggghts", action="store_true")
     a = ap.parse_args(argv)
     design = scenario_design()
-    bed, rates, powers = run_ours(design, a.cells, a.per_cell, a.steps, a.repeats)
-    print(f"ours: {bed.n_particles} particles in {bed.n_cells} cells, dt = {bed.dt:g} s, "
-          f"{a.steps} steps, {a.repeats} repeats")
+    bed, rates, powers, contacts = run_ours(design, a.cells, a.per_cell, a.steps, a.repeats, a.amplitude)
+    print(f"ours: {bed.n_particles} particles in {bed.n_cells} cells, shaken at {a.amplitude:g} m / {FREQ:g} Hz "
+          f"({a.amplitude * (2 * math.pi * FREQ) ** 2 / design.structure.gravity_m_s2:.2f} g), dt = {bed.dt:g} s, "
+          f"{a.steps} steps, {a.repeats} repeats; {contacts:.2f} contacts per particle at the end")
     print(f"  throughput median {np.median(rates):.4g} particle-steps/s "
           f"(min {rates.min():.4g}, max {rates.max():.4g})")
     print(f"  dissipated power, second half: {np.median(powers):.6g} W "
@@ -217,21 +222,21 @@ def main(argv=None):
 
     nthreads = numba.get_num_threads()
     numba.set_num_threads(1)
-    _, r1, _ = run_ours(design, a.cells, a.per_cell, a.steps, 3)
+    _, r1, _, _ = run_ours(design, a.cells, a.per_cell, a.steps, 3, a.amplitude)
     numba.set_num_threads(nthreads)
     print(f"  one thread: median {np.median(r1):.4g} particle-steps/s "
           f"(min {r1.min():.4g}, max {r1.max():.4g}); machine load average "
           f"{__import__('os').getloadavg()[0]:.2f} on {__import__('os').cpu_count()} cores")
     print("  scaling (5000 steps):")
     for cells in (16, 32, 64):
-        b, r, _ = run_ours(design, cells, a.per_cell, 5000, 3)
+        b, r, _, _ = run_ours(design, cells, a.per_cell, 5000, 3, a.amplitude)
         print(f"    {cells:3d} cells, {b.n_particles:5d} particles: {np.median(r):.4g} particle-steps/s, "
               f"{b.n_particles * 5000 / np.median(r):.3f} s")
     exe = shutil.which("liggghts")
     if a.no_liggghts or exe is None:
         print("LIGGGHTS: not run" + ("" if a.no_liggghts else " (liggghts not on PATH)"))
         return 0
-    lg = run_liggghts(bed, design, a.steps, exe)
+    lg = run_liggghts(bed, design, a.steps, exe, a.amplitude)
     if lg is None:
         print("LIGGGHTS: failed")
         return 1

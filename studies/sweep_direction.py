@@ -1,0 +1,97 @@
+"""Does a resonant step's steady state depend on the path to it? Up against down, with long dwells.
+
+    python studies/sweep_direction.py [--fill 0.93] [--input rz] [--frequency 28]
+                                      [--below 25] [--above 31.5] [--repeats 8] [--cells 7]
+                                      # about 21 min on two cores (the defaults)
+
+The paper preset's stepped sine and dwell rule on the coupled simulator (as the FMU runs it),
+at the preset's level, two paths to one step frequency, run at once in two processes: up
+from rest at `--below` and down from rest at `--above`, in the preset's 0.5 Hz steps. At the
+step frequency the step is then repeated `--repeats` times, each repeat dwelling until the
+rule calls it settled, so that the two paths are followed on at that frequency. Printed: every
+step's value and dwell, and over the whole time at the step frequency, the mean and the scatter
+of the per-window transmissibility of the input's own payload axis in 1 s blocks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from harness.frf import fundamental, stepped_sine_frf
+from harness.presets import PAPER, PAPER_OUTPUTS, STEP_MIN_CYCLES, fmu_design
+from harness.stepped import DwellRule, cycles, measure_stepped
+from harness.sweep import Case
+from mgsp_core.coupled.simulator import CoupledSimulator
+from mgsp_core.interface import AXES
+
+
+def path(args, frequencies):
+    """(step frequencies in run order, their |H| of the input's own axis, dwells [s], settled,
+    per-window (start [s], |H|) at the last frequency from its first step on)."""
+    fill, axis, cells = args
+    s = dataclasses.replace(PAPER, fills=(fill,), inputs=(axis,), parameters={"representative_cells": cells}
+                            ).validated()
+    h = s.output_interval_s
+    col = AXES.index(axis)
+    judged = [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
+    f = np.asarray(frequencies, dtype=float)
+    rule = DwellRule(cycles(s.settle_s, f, STEP_MIN_CYCLES), cycles(s.measure_s, f, STEP_MIN_CYCLES),
+                     s.transition_s, 2, tolerance=s.settle_tolerance, max_dwell_s=s.max_dwell_s)
+    sim = CoupledSimulator(fmu_design(Case(axis, fill).parameters(s)))
+    base = np.zeros((3, 6))
+
+    def advance(u):
+        y = np.empty((6, u.shape[1]))
+        for k in range(u.shape[1]):
+            base[:, col] = u[:, k]
+            y[:, k] = sim.step(h, base)[:6]
+        return y
+
+    rec = measure_stepped(advance, np.zeros(6), f, h, s.amplitude(axis), rule, judged)
+    t, x, y = rec.excitation.time, rec.excitation.displacement, rec.outputs[col]
+    est = stepped_sine_frf(t, x, y, rec.step_frequency, rec.measure_slices, rec.lines_hz)
+    order = np.argsort(rec.measure_slices[:, 0], kind="stable")  # run order
+    # the time at the last frequency: from the start of its first step (its settle included)
+    first = order[list(rec.step_frequency[order]).index(f[-1])]
+    start = rec.measure_slices[first, 1] - int(round(rec.dwell_s[first] / h))
+    n = int(round(cycles(s.measure_s, f[-1], STEP_MIN_CYCLES) / f[-1] / h))
+    windows = [(t[a] - t[start], abs(fundamental(t[a:a + n], y[a:a + n], f[-1])[0]
+                                     / fundamental(t[a:a + n], x[a:a + n], f[-1])[0]))
+               for a in range(start, t.size - n + 1, n)]
+    return (rec.step_frequency[order], np.abs(est.H[order]), rec.dwell_s[order], rec.settled[order],
+            np.array(windows))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fill", type=float, default=0.93)
+    ap.add_argument("--input", default="rz", choices=AXES)
+    ap.add_argument("--frequency", type=float, default=28.0, help="the step followed on [Hz]")
+    ap.add_argument("--below", type=float, default=25.0, help="where the upward path starts from rest [Hz]")
+    ap.add_argument("--above", type=float, default=31.5, help="where the downward path starts from rest [Hz]")
+    ap.add_argument("--repeats", type=int, default=8, help="repeats of the step at --frequency")
+    ap.add_argument("--cells", type=int, default=7, help="representative cells")
+    a = ap.parse_args(argv)
+    f = a.frequency
+    up = list(np.arange(a.below, f - 1e-9, 0.5)) + [f] * a.repeats
+    down = list(np.arange(a.above, f + 1e-9, -0.5)) + [f] * a.repeats
+    with ProcessPoolExecutor(2) as pool:
+        runs = list(pool.map(path, [(a.fill, a.input, a.cells)] * 2, [up, down]))
+    print(f"{a.input} input, {100 * a.fill:g} % fill, {a.cells} cells, the paper preset's rule; "
+          f"{a.repeats} repeats at {f:g} Hz")
+    for name, (freqs, mag, dwell, settled, windows) in zip(("up", "down"), runs):
+        print(f"\n{name}: " + ", ".join(f"{g:g} Hz {m:.3f} ({d:.2f} s{'' if ok else ', not settled'})"
+                                       for g, m, d, ok in zip(freqs, mag, dwell, settled)))
+        print(f"  at {f:g} Hz, per-window |H| in 1 s blocks from the step's start (mean, scatter):")
+        for k in range(int(windows[-1, 0])):
+            inside = windows[(windows[:, 0] >= k) & (windows[:, 0] < k + 1), 1]
+            print(f"    {k:3d}-{k + 1:<3d} s  {inside.mean():8.3f}  {inside.std():7.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
