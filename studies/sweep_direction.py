@@ -10,7 +10,11 @@ from rest at `--below` and down from rest at `--above`, in the preset's 0.5 Hz s
 step frequency the step is then repeated `--repeats` times, each repeat dwelling until the
 rule calls it settled, so that the two paths are followed on at that frequency. Printed: every
 step's value and dwell, and over the whole time at the step frequency, the mean and the scatter
-of the per-window transmissibility of the input's own payload axis in 1 s blocks.
+of the per-window transmissibility of the input's own payload axis in 1 s blocks; and for
+each step of at least 10 windows, how often the rule's two tests (standard error and drift
+within the tolerance, :func:`harness.stepped.window_statistics`) held over its windows,
+recomputed with the fundamental alone (as the rule fits it where no line is found, at the
+resonant steps).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import numpy as np
 
 from harness.frf import fundamental, stepped_sine_frf
 from harness.presets import PAPER, PAPER_OUTPUTS, STEP_MIN_CYCLES, fmu_design
-from harness.stepped import DwellRule, cycles, measure_stepped
+from harness.stepped import MIN_WINDOWS, DwellRule, cycles, measure_stepped, window_statistics
 from harness.sweep import Case
 from mgsp_core.coupled.simulator import CoupledSimulator
 from mgsp_core.interface import AXES
@@ -31,7 +35,9 @@ from mgsp_core.interface import AXES
 
 def path(args, frequencies):
     """(step frequencies in run order, their |H| of the input's own axis, dwells [s], settled,
-    per-window (start [s], |H|) at the last frequency from its first step on)."""
+    per-window (start [s], |H|) at the last frequency from its first step on, per step the
+    fractions of the rule's checks at which its standard error and its drift were within the
+    tolerance (nan below 10 windows))."""
     fill, axis, cells = args
     s = dataclasses.replace(PAPER, fills=(fill,), inputs=(axis,), parameters={"representative_cells": cells}
                             ).validated()
@@ -62,8 +68,18 @@ def path(args, frequencies):
     windows = [(t[a] - t[start], abs(fundamental(t[a:a + n], y[a:a + n], f[-1])[0]
                                      / fundamental(t[a:a + n], x[a:a + n], f[-1])[0]))
                for a in range(start, t.size - n + 1, n)]
+    passing = []
+    for i in order:
+        stop, nw = rec.measure_slices[i, 1], int(rec.windows[i])
+        length = (stop - rec.measure_slices[i, 0]) // (nw - nw // 2)
+        bounds = stop - length * np.arange(nw, -1, -1)
+        yj = rec.outputs[judged]
+        hw = np.array([fundamental(t[a:b], yj[:, a:b], rec.step_frequency[i])[0]
+                       / fundamental(t[a:b], x[a:b], rec.step_frequency[i])[0] for a, b in zip(bounds[:-1], bounds[1:])])
+        checks = np.array([window_statistics(hw[:m])[1:] for m in range(MIN_WINDOWS, nw + 1)])
+        passing.append(tuple(np.mean(checks <= s.settle_tolerance, axis=0)) if nw >= 10 else (np.nan, np.nan))
     return (rec.step_frequency[order], np.abs(est.H[order]), rec.dwell_s[order], rec.settled[order],
-            np.array(windows))
+            np.array(windows), passing)
 
 
 def main(argv=None) -> int:
@@ -82,10 +98,12 @@ def main(argv=None) -> int:
     with ProcessPoolExecutor(2) as pool:
         runs = list(pool.map(path, [(a.fill, a.input, a.cells)] * 2, [up, down]))
     print(f"{a.input} input, {100 * a.fill:g} % fill, {a.cells} cells, the paper preset's rule; "
-          f"{a.repeats} repeats at {f:g} Hz")
-    for name, (freqs, mag, dwell, settled, windows) in zip(("up", "down"), runs):
+          f"{f:g} Hz repeated {a.repeats} times")
+    for name, (freqs, mag, dwell, settled, windows, passing) in zip(("up", "down"), runs):
         print(f"\n{name}: " + ", ".join(f"{g:g} Hz {m:.3f} ({d:.2f} s{'' if ok else ', not settled'})"
                                        for g, m, d, ok in zip(freqs, mag, dwell, settled)))
+        print("  checks passing (standard error, drift) at the steps of 10 windows or more: " + ", ".join(
+            f"{g:g} Hz {p[0]:.0%} / {p[1]:.0%}" for g, p in zip(freqs, passing) if np.isfinite(p[0])))
         print(f"  at {f:g} Hz, per-window |H| in 1 s blocks from the step's start (mean, scatter):")
         for k in range(int(windows[-1, 0])):
             inside = windows[(windows[:, 0] >= k) & (windows[:, 0] < k + 1), 1]
