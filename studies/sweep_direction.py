@@ -1,7 +1,7 @@
 """Does a resonant step's steady state depend on the path to it? Up against down, with long dwells.
 
     python studies/sweep_direction.py [--fill 0.93] [--input rz] [--frequency 28]
-                                      [--below 25] [--above 31.5] [--repeats 8] [--cells 7]
+                                      [--below 25] [--above 31.5] [--repeats 8] [--cells 7] [--seed 0]
                                       # about 21 min on two cores (the defaults)
 
 The paper preset's stepped sine and dwell rule on the coupled simulator (as the FMU runs it),
@@ -38,9 +38,9 @@ def path(args, frequencies):
     per-window (start [s], |H|) at the last frequency from its first step on, per step the
     fractions of the rule's checks at which its standard error and its drift were within the
     tolerance (nan below 10 windows))."""
-    fill, axis, cells = args
-    s = dataclasses.replace(PAPER, fills=(fill,), inputs=(axis,), parameters={"representative_cells": cells}
-                            ).validated()
+    fill, axis, cells, seed = args
+    s = dataclasses.replace(PAPER, fills=(fill,), inputs=(axis,),
+                            parameters={"representative_cells": cells, "seed": seed}).validated()
     h = s.output_interval_s
     col = AXES.index(axis)
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
@@ -91,13 +91,14 @@ def main(argv=None) -> int:
     ap.add_argument("--above", type=float, default=31.5, help="where the downward path starts from rest [Hz]")
     ap.add_argument("--repeats", type=int, default=8, help="repeats of the step at --frequency")
     ap.add_argument("--cells", type=int, default=7, help="representative cells")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the particle packings")
     a = ap.parse_args(argv)
     f = a.frequency
     up = list(np.arange(a.below, f - 1e-9, 0.5)) + [f] * a.repeats
     down = list(np.arange(a.above, f + 1e-9, -0.5)) + [f] * a.repeats
     with ProcessPoolExecutor(2) as pool:
-        runs = list(pool.map(path, [(a.fill, a.input, a.cells)] * 2, [up, down]))
-    print(f"{a.input} input, {100 * a.fill:g} % fill, {a.cells} cells, the paper preset's rule; "
+        runs = list(pool.map(path, [(a.fill, a.input, a.cells, a.seed)] * 2, [up, down]))
+    print(f"{a.input} input, {100 * a.fill:g} % fill, {a.cells} cells, seed {a.seed}, the paper preset's rule; "
           f"{f:g} Hz repeated {a.repeats} times")
     for name, (freqs, mag, dwell, settled, windows, passing) in zip(("up", "down"), runs):
         print(f"\n{name}: " + ", ".join(f"{g:g} Hz {m:.3f} ({d:.2f} s{'' if ok else ', not settled'})"
