@@ -98,7 +98,7 @@ class SweepSettings:
         ``"down"`` in descending frequency, from rest at the highest (with `step_runs`, each
         run from its own lowest or highest step). A particle damper's steady state near a
         resonance depends on the path to it (docs/studies/sweep-direction.md: thetaZ at 93 %
-        fill, 28 Hz, about 8 % apart); a pair of cases, up and down, shows how far. Results
+        fill, 28 Hz, 7-9 % apart); a pair of cases, up and down, shows how far. Results
         hold the steps in ascending frequency either way.
     settle_s, measure_s : float
         Least settle time of a step and length of its measure windows [s] (stepped; each
