@@ -243,15 +243,17 @@ def with_modal_parameters(ds):
     as ``modal_frequency_hz`` and ``modal_damping_ratio`` (dims of the cases and ``mode``:
     1 = the largest peak, 2 = the next with a 3 dB prominence and at least
     :data:`MODAL_PEAK_FRACTION` of the largest; nan where there is none, where the peak is
-    at the band's edge, and, with a warning, where LSCF fails). Only for an evenly spaced
-    frequency axis (a swept sine's bins; LSCF needs one); a stepped sine's Dataset is
-    returned unchanged."""
+    at the band's edge, and, with a warning, where LSCF fails). Only for a swept sine's
+    evenly spaced bins (LSCF needs them); a stepped sine's Dataset is returned unchanged,
+    even where its steps are evenly spaced (a handful of steps around a peak is no band to
+    fit poles on: 14 steps 0.5 Hz apart gave a 25.5 Hz pole for a peak at 30.5 Hz)."""
     import xarray as xr
 
     from harness.frf import find_frf_peaks, modal_parameters
 
     f = ds["frequency"].values
-    if f.size < 8 or not np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0):
+    if ("step_dwell_s" in ds or f.size < 8
+            or not np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0)):
         return ds
     h = _direct(ds["H"])
 

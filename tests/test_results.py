@@ -283,7 +283,10 @@ def test_modal_parameters_of_the_direct_peaks(tmp_path):
     (zeta 0.05 at 30.43 Hz, the larger peak, and 0.01 at 45 Hz, about a third as high, as a
     locked bed splits the suspension peak): each natural frequency within 0.1 % and damping
     within 3 %, the largest peak as mode 1, nan for a second mode that is not there; in the
-    Dataset and in the summary's table; a stepped sine's uneven axis is left alone."""
+    Dataset and in the summary's table; a stepped sine's Dataset is left alone, on an uneven
+    axis and on an even one."""
+    import xarray as xr
+
     from harness.results import with_modal_parameters
 
     s = SweepSettings(preset="lscf", fills=(0.25, 0.5), inputs=("z",)).validated()
@@ -309,6 +312,8 @@ def test_modal_parameters_of_the_direct_peaks(tmp_path):
         assert float(fn.sel(fill=0.5, mode=m)) == pytest.approx(fm, rel=1e-3)
         assert float(zeta.sel(fill=0.5, mode=m)) == pytest.approx(zm, rel=0.03)
     assert "## Modal parameters of the direct peaks (LSCF)" in write_all(ds, tmp_path)["table"].read_text()
-    uneven = ds.isel(frequency=[0, 3, 10, 50, 100, 200, 300, 400, 500])
-    assert "modal_damping_ratio" not in with_modal_parameters(uneven.drop_vars(["modal_frequency_hz",
-                                                                                "modal_damping_ratio"]))
+    bare = ds.drop_vars(["modal_frequency_hz", "modal_damping_ratio"])
+    uneven = bare.isel(frequency=[0, 3, 10, 50, 100, 200, 300, 400, 500])
+    assert "modal_damping_ratio" not in with_modal_parameters(uneven)
+    stepped = bare.assign(step_dwell_s=xr.zeros_like(bare["frequency"]))
+    assert "modal_damping_ratio" not in with_modal_parameters(stepped), "evenly spaced steps are no band"
