@@ -96,7 +96,7 @@ def run_direct(settings, case: Case) -> dict:
 
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[a]]
     t1 = time.perf_counter()
-    rec = measure_stepped(advance, np.zeros(6), settings.frequencies_hz, h, settings.amplitude(a),
+    rec = measure_stepped(advance, np.zeros(6), settings.run_order(), h, settings.amplitude(a),
                           settings.dwell_rule(), judged)
     t_run = time.perf_counter() - t1
     measured = float(np.sum(np.diff(rec.measure_slices, axis=1))) * h

@@ -46,7 +46,7 @@ def run(fill: float, steps: tuple, cells: int):
             y[:, k] = sim.step(h, base)[:6]
         return y
 
-    return s, measure_stepped(advance, np.zeros(6), steps, h, s.amplitude("z"), s.dwell_rule(), [0, 1, 2])
+    return s, measure_stepped(advance, np.zeros(6), s.run_order(), h, s.amplitude("z"), s.dwell_rule(), [0, 1, 2])
 
 
 def line_phasor(t, x, freqs):
