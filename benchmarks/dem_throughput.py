@@ -38,6 +38,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mgsp_core.config import default_design  # noqa: E402
+from mgsp_core.coupled.kernels import contact_count  # noqa: E402
 from mgsp_core.particles import kernels as dk  # noqa: E402
 from mgsp_core.particles.bed import damping_beta, patch_bed  # noqa: E402
 from mgsp_core.particles.cell_experiment import shake  # noqa: E402
@@ -66,9 +67,9 @@ def run_ours(design, cells, per_cell, steps, repeats, amp):
         acc, _, _, w1 = shake(bed, 2, amp, FREQ, half)
         d_half = acc[1:].sum()
         acc, _, _, w2 = shake(bed, 2, amp, FREQ, steps - half, t0_s=half * bed.dt, acc=acc)
-        contacts = sum(dk.cell_contacts(c, bed.arrays, bed.prm) for c in range(bed.n_cells)) / bed.n_particles
         rates.append(bed.n_particles * steps / (w1 + w2))
         powers.append((acc[1:].sum() - d_half) / ((steps - half) * bed.dt))
+    contacts = contact_count(bed.arrays, bed.prm) / bed.n_particles  # at the end (every repeat alike)
     bed.set_state(state)
     return bed, np.array(rates), np.array(powers), contacts
 

@@ -279,20 +279,20 @@ class SweepSettings:
         """The step frequencies [Hz] in the order they are run (`direction`)."""
         return tuple(sorted(self.frequencies_hz, reverse=self.direction == "down"))
 
-    def step_cycles(self) -> tuple:
-        """Settle and measure cycles of each step of :meth:`run_order` (``settle_s``,
-        ``measure_s`` rounded up)."""
+    def step_cycles(self, frequencies=None) -> tuple:
+        """Settle and measure cycles of each step (``settle_s``, ``measure_s`` rounded up) of
+        `frequencies` [Hz] in the order given (default :meth:`run_order`)."""
         from harness.stepped import cycles
 
-        return (cycles(self.settle_s, self.run_order(), STEP_MIN_CYCLES),
-                cycles(self.measure_s, self.run_order(), STEP_MIN_CYCLES))
+        f = self.run_order() if frequencies is None else frequencies
+        return cycles(self.settle_s, f, STEP_MIN_CYCLES), cycles(self.measure_s, f, STEP_MIN_CYCLES)
 
-    def dwell_rule(self):
-        """The stepped sine's :class:`harness.stepped.DwellRule` of these settings, for the steps
-        of :meth:`run_order`."""
+    def dwell_rule(self, frequencies=None):
+        """The stepped sine's :class:`harness.stepped.DwellRule` of these settings for the steps
+        `frequencies` [Hz] in the order given (default :meth:`run_order`)."""
         from harness.stepped import DwellRule
 
-        settle, measure = self.step_cycles()
+        settle, measure = self.step_cycles(frequencies)
         return DwellRule(settle, measure, float(self.transition_s), STEP_RAMP_CYCLES,
                          tolerance=float(self.settle_tolerance), max_dwell_s=float(self.max_dwell_s))
 

@@ -252,7 +252,7 @@ def with_modal_parameters(ds):
     from harness.frf import find_frf_peaks, modal_parameters
 
     f = ds["frequency"].values
-    if ("step_dwell_s" in ds or f.size < 8
+    if ("step_settled" in ds or f.size < 8
             or not np.allclose(np.diff(f), f[1] - f[0], rtol=1e-9, atol=0.0)):
         return ds
     h = _direct(ds["H"])

@@ -25,9 +25,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from harness.frf import fundamental, stepped_sine_frf
-from harness.presets import PAPER, PAPER_OUTPUTS, STEP_MIN_CYCLES, fmu_design
-from harness.stepped import MIN_WINDOWS, DwellRule, cycles, measure_stepped, window_statistics
+from harness.frf import stepped_sine_frf
+from harness.presets import PAPER, PAPER_OUTPUTS, fmu_design
+from harness.stepped import MIN_WINDOWS, measure_stepped, window_statistics
 from harness.sweep import Case
 from mgsp_core.coupled.simulator import CoupledSimulator
 from mgsp_core.interface import AXES
@@ -45,8 +45,7 @@ def path(args, frequencies):
     col = AXES.index(axis)
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
     f = np.asarray(frequencies, dtype=float)
-    rule = DwellRule(cycles(s.settle_s, f, STEP_MIN_CYCLES), cycles(s.measure_s, f, STEP_MIN_CYCLES),
-                     s.transition_s, 2, tolerance=s.settle_tolerance, max_dwell_s=s.max_dwell_s)
+    rule = s.dwell_rule(f)
     sim = CoupledSimulator(fmu_design(Case(axis, fill).parameters(s)))
     base = np.zeros((3, 6))
 
@@ -64,22 +63,21 @@ def path(args, frequencies):
     # the time at the last frequency: from the start of its first step (its settle included)
     first = order[list(rec.step_frequency[order]).index(f[-1])]
     start = rec.measure_slices[first, 1] - int(round(rec.dwell_s[first] / h))
-    n = int(round(cycles(s.measure_s, f[-1], STEP_MIN_CYCLES) / f[-1] / h))
-    windows = [(t[a] - t[start], abs(fundamental(t[a:a + n], y[a:a + n], f[-1])[0]
-                                     / fundamental(t[a:a + n], x[a:a + n], f[-1])[0]))
-               for a in range(start, t.size - n + 1, n)]
+    n = int(round(rule.measure_cycles[-1] / f[-1] / h))
+    starts = np.arange(start, t.size - n + 1, n)
+    at_f = stepped_sine_frf(t, x, y, np.full(starts.size, f[-1]), np.column_stack([starts, starts + n]))
+    windows = np.column_stack([t[starts] - t[start], np.abs(at_f.H)])
     passing = []
     for i in order:
         stop, nw = rec.measure_slices[i, 1], int(rec.windows[i])
         length = (stop - rec.measure_slices[i, 0]) // (nw - nw // 2)
         bounds = stop - length * np.arange(nw, -1, -1)
-        yj = rec.outputs[judged]
-        hw = np.array([fundamental(t[a:b], yj[:, a:b], rec.step_frequency[i])[0]
-                       / fundamental(t[a:b], x[a:b], rec.step_frequency[i])[0] for a, b in zip(bounds[:-1], bounds[1:])])
+        hw = stepped_sine_frf(t, x, rec.outputs[judged], np.full(nw, rec.step_frequency[i]),
+                              np.column_stack([bounds[:-1], bounds[1:]])).H.T
         checks = np.array([window_statistics(hw[:m])[1:] for m in range(MIN_WINDOWS, nw + 1)])
         passing.append(tuple(np.mean(checks <= s.settle_tolerance, axis=0)) if nw >= 10 else (np.nan, np.nan))
     return (rec.step_frequency[order], np.abs(est.H[order]), rec.dwell_s[order], rec.settled[order],
-            np.array(windows), passing)
+            windows, passing)
 
 
 def main(argv=None) -> int:

@@ -315,5 +315,5 @@ def test_modal_parameters_of_the_direct_peaks(tmp_path):
     bare = ds.drop_vars(["modal_frequency_hz", "modal_damping_ratio"])
     uneven = bare.isel(frequency=[0, 3, 10, 50, 100, 200, 300, 400, 500])
     assert "modal_damping_ratio" not in with_modal_parameters(uneven)
-    stepped = bare.assign(step_dwell_s=xr.zeros_like(bare["frequency"]))
+    stepped = bare.assign(step_settled=xr.ones_like(bare["frequency"], dtype=bool))
     assert "modal_damping_ratio" not in with_modal_parameters(stepped), "evenly spaced steps are no band"
