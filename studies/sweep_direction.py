@@ -47,16 +47,7 @@ def path(args, frequencies):
     f = np.asarray(frequencies, dtype=float)
     rule = s.dwell_rule(f)
     sim = CoupledSimulator(fmu_design(Case(axis, fill).parameters(s)))
-    base = np.zeros((3, 6))
-
-    def advance(u):
-        y = np.empty((6, u.shape[1]))
-        for k in range(u.shape[1]):
-            base[:, col] = u[:, k]
-            y[:, k] = sim.step(h, base)[:6]
-        return y
-
-    rec = measure_stepped(advance, np.zeros(6), f, h, s.amplitude(axis), rule, judged)
+    rec = measure_stepped(lambda u: sim.drive_axis(h, col, u), np.zeros(6), f, h, s.amplitude(axis), rule, judged)
     t, x, y = rec.excitation.time, rec.excitation.displacement, rec.outputs[col]
     est = stepped_sine_frf(t, x, y, rec.step_frequency, rec.measure_slices, rec.lines_hz)
     order = np.argsort(rec.measure_slices[:, 0], kind="stable")  # run order

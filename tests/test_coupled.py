@@ -12,12 +12,22 @@ from mgsp_core.structure.linear import displacement_system
 
 
 def run(sim, h, x, v, a, axis, out_index):
+    """Payload output `out_index` (< 6) after each of x.size - 1 steps of h on one base axis."""
+    return sim.drive_axis(h, axis, np.vstack([x[:-1], v[:-1], a[:-1]]))[out_index]
+
+
+def test_driving_one_axis_equals_stepping(sim0):
+    """drive_axis is the step loop with the other axes at rest, bit for bit."""
+    t, x, v, a = tapered_sine(30.0, 1e-4, 0.05, 1e-4, t_ramp=0.02)
+    by_axis = CoupledSimulator(sim0.design, sim0.rm).drive_axis(1e-4, 3, np.vstack([x, v, a]))
+    sim = CoupledSimulator(sim0.design, sim0.rm)
     inp = np.zeros((3, 6))
-    y = np.empty(x.size - 1)
-    for k in range(x.size - 1):
-        inp[0, axis], inp[1, axis], inp[2, axis] = x[k], v[k], a[k]
-        y[k] = sim.step(h, inp)[out_index]
-    return y
+    by_step = np.empty_like(by_axis)
+    for k in range(t.size):
+        inp[:, 3] = x[k], v[k], a[k]
+        by_step[:, k] = sim.step(1e-4, inp)[:6]
+    assert np.abs(by_step[3]).max() > 0.0
+    np.testing.assert_array_equal(by_axis, by_step)
 
 
 @pytest.fixture(scope="module")

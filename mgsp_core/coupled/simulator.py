@@ -243,6 +243,19 @@ class CoupledSimulator:
         self._advance(h, inp)
         return self.out
 
+    def drive_axis(self, h: float, axis: int, motion: np.ndarray) -> np.ndarray:
+        """Advance ``motion.shape[1]`` communication steps of h [s], the base moving along one
+        axis only (index into AXES): ``motion`` (3, n) its displacement [m or rad], velocity
+        and acceleration at each step's start. Returns (6, n) the payload CM displacement from
+        equilibrium [m, rad] at each step's end: a stepped or swept sine on one input axis,
+        driven directly instead of through the FMU."""
+        base = np.zeros((3, 6))
+        y = np.empty((6, motion.shape[1]))
+        for k in range(motion.shape[1]):
+            base[:, axis] = motion[:, k]
+            y[:, k] = self.step(h, base)[:6]
+        return y
+
     def payload_motion(self) -> np.ndarray:
         """(3, 6) payload CM displacement [m, rad], velocity and acceleration from equilibrium."""
         return self.out[:18].reshape(3, 6)
