@@ -46,6 +46,20 @@ def tapered_sine(f_hz, amp, t_end, h, t_ramp=0.5):
     return t, amp * g * s, amp * (dg * s + g * w * c), amp * (d2g * s + 2 * dg * w * c - g * w * w * s)
 
 
+def shake(sim, n, h=1e-4, amp=2e-5, f_hz=30.0, axis=2):
+    """The outputs (n, 24) of a coupled simulator after each of n steps of h [s] of a base sine
+    of amp [m or rad] at f_hz [Hz] on one axis, continued from the simulator's time."""
+    inp = np.zeros((3, 6))
+    w = 2 * math.pi * f_hz
+    ys = []
+    for _ in range(n):
+        t = sim.t
+        inp[0, axis], inp[1, axis], inp[2, axis] = amp * math.sin(w * t), amp * w * math.cos(w * t), \
+            -amp * w * w * math.sin(w * t)
+        ys.append(sim.step(h, inp).copy())
+    return np.array(ys)
+
+
 def fit(t, y, f_hz):
     """Amplitude and phase [rad] of the least-squares sine at f_hz [Hz] through y(t)."""
     w = 2 * math.pi * f_hz

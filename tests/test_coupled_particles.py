@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import shake
 
 from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 from mgsp_core.structure.geometry import suspended_body
@@ -24,18 +25,6 @@ def fresh(psim):
     state = psim.get_state()
     yield psim
     psim.set_state(state)
-
-
-def shake(sim, n, h=1e-4, amp=2e-5, f_hz=30.0, axis=2):
-    inp = np.zeros((3, 6))
-    w = 2 * math.pi * f_hz
-    ys = []
-    for _ in range(n):
-        t = sim.t
-        inp[0, axis], inp[1, axis], inp[2, axis] = amp * math.sin(w * t), amp * w * math.cos(w * t), \
-            -amp * w * w * math.sin(w * t)
-        ys.append(sim.step(h, inp).copy())
-    return np.array(ys)
 
 
 def test_static_sag_under_particle_weight(psim, design):

@@ -20,12 +20,14 @@ particle energy kinetic plus gravitational plus contact-elastic.
 from __future__ import annotations
 
 import math
+import time
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mgsp_core.config import Design
 from mgsp_core.coupled import kernels as ck
+from mgsp_core.coupled.threads import thread_choice
 from mgsp_core.interface import AXES
 from mgsp_core.particles import kernels as dk
 from mgsp_core.structure.modal import ReducedModel, reduced_model
@@ -112,6 +114,7 @@ class CoupledSimulator:
         self._inp = np.zeros((3, 6))
         self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
         self.bed = None
+        self.threads = None  # ThreadChoice of a bed stepped in parallel
         if design.particles.fill_fraction > 0.0:
             from mgsp_core.particles.bed import bed_from_design
 
@@ -120,6 +123,7 @@ class CoupledSimulator:
             self._v_limit = resolved_speed(self.bed.time_step)
             self._reach = float(np.max(np.linalg.norm(self.bed.geom.cell_pos - rm.ref_m, axis=1)))
             self._settle()
+            self.threads = thread_choice(self.bed)  # serial or parallel cells (after the settling)
         self._e_struct0 = self.structure_energy()
         self._e_part0 = self.particle_energy()
 
@@ -201,10 +205,15 @@ class CoupledSimulator:
             n_sub = max(1, math.ceil(h / MAX_STRUCTURAL_STEP_S - 1e-9))
             bed = geom = prm = None
         disc, disc_half = self._disc(h / n_sub)
+        if self.threads is not None:
+            self.threads.before_step()
+            start = time.perf_counter()
         ck.comm_step(h, n_sub, disc, disc_half, self._model, inp, self.base, self.clock,
                      self.q, self.qd, self.wrench, self.q_eq, self.wrench_eq, self.ledger,
                      bed, geom, prm, self.rm.ref_m, self.dem_acc,
                      self._work, self.out)
+        if self.threads is not None:
+            self.threads.after_step(time.perf_counter() - start)
         if self.bed is not None:
             self.bed.check_status()
 
