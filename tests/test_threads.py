@@ -23,17 +23,20 @@ def run_cycle(choice, parallel_s, serial_s, n):
     return modes
 
 
-@pytest.mark.parametrize("parallel_s,serial_s,held", [(1.0, 2.9, True), (2.9, 1.0, False)])
-def test_the_faster_mode_is_held_until_the_next_probe(parallel_s, serial_s, held):
+@pytest.mark.parametrize("parallel_s,serial_s,probed,held", [(0.8, 1.0, 8, True), (2.9, 1.0, 3, False),
+                                                             (40.0, 1.0, 1, False)])
+def test_the_faster_mode_is_held_until_the_next_probe(parallel_s, serial_s, probed, held):
+    """A probe times PROBE_STEPS serial steps, then parallel ones until they have taken as long
+    in all (8, 8.7 and 40 s against 8 s here), and the cycle runs on in the faster mode."""
     prm = np.zeros(dk.N_PRM)
     prm[dk.P_THREADS] = 2.0
     choice = threads.ThreadChoice(prm)
-    p = threads.PROBE_STEPS
-    modes = run_cycle(choice, parallel_s, serial_s, threads.CYCLE_STEPS + 2 * p + 1)
-    assert modes[:2 * p] == [True] * p + [False] * p
-    assert set(modes[2 * p:threads.CYCLE_STEPS]) == {held}
-    assert modes[threads.CYCLE_STEPS:threads.CYCLE_STEPS + 2 * p] == [True] * p + [False] * p  # probed again
-    assert prm[dk.P_THREADS] == (2.0 if held else 1.0)
+    p, cycle = threads.PROBE_STEPS, threads.CYCLE_STEPS
+    modes = run_cycle(choice, parallel_s, serial_s, cycle + 2 * p + 1)
+    assert modes[:p + probed] == [False] * p + [True] * probed
+    assert set(modes[p + probed:cycle]) == {held}
+    assert modes[cycle:cycle + p + 1] == [False] * p + [True]  # probed again
+    assert prm[dk.P_THREADS] == (2.0 if modes[-1] else 1.0)  # the mode set for the last step
     assert choice.steps == [modes.count(True), modes.count(False)]
 
 
@@ -45,23 +48,29 @@ def test_a_bed_that_is_stepped_serially_gets_no_choice(design, reduced):
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
 def test_switching_modes_leaves_the_result_bitwise_unchanged(design, reduced):
-    """The FMU's default bed (19 cells at 93 % fill) through both probes and into the held mode,
-    against the same bed stepped serially throughout."""
+    """The FMU's default bed (19 cells at 93 % fill), switched between parallel and serial
+    stepping every third communication step, against the same bed stepped serially throughout;
+    the simulator consults its choice at every step."""
     d = dataclasses.replace(design, particles=dataclasses.replace(
         design.particles, fill_fraction=0.93, representative_cells=19))
     before = numba.get_num_threads()
     numba.set_num_threads(2)
     try:
-        chosen = CoupledSimulator(d, reduced)
+        switched = CoupledSimulator(d, reduced)
         serial = CoupledSimulator(d, reduced)
     finally:
         numba.set_num_threads(before)
-    assert chosen.bed.n_particles >= dk.PARALLEL_MIN_PARTICLES and chosen.threads is not None
-    serial.threads = None
+    np.testing.assert_array_equal(switched.q_eq, serial.q_eq)  # the settling does not depend on it
+    assert dk._parallel(switched.bed.arrays, switched.bed.prm) and switched.threads is not None
+    n = 12
+    chosen = shake(switched, n, amp=3e-4, f_hz=60.0)  # about 4 g at the cells: awake
+    assert sum(switched.threads.steps) == n
+    switched.threads = serial.threads = None
     serial.bed.prm[dk.P_THREADS] = 1.0
-    n = 2 * threads.PROBE_STEPS + 4
-    a = shake(chosen, n, amp=3e-4, f_hz=60.0)  # about 4 g at the cells: awake
-    b = shake(serial, n, amp=3e-4, f_hz=60.0)
-    assert chosen.threads.steps[0] >= threads.PROBE_STEPS and chosen.threads.steps[1] >= threads.PROBE_STEPS
-    assert np.abs(a[:, 2]).max() > 0.0
-    np.testing.assert_array_equal(a, b)
+    a, b = [], []
+    for k in range(n):
+        switched.bed.prm[dk.P_THREADS] = 2.0 if k % 6 < 3 else 1.0
+        a.append(shake(switched, 1, amp=3e-4, f_hz=60.0))
+    b = shake(serial, 2 * n, amp=3e-4, f_hz=60.0)
+    assert np.abs(b[:, 2]).max() > 0.0
+    np.testing.assert_array_equal(np.vstack([chosen] + a), b)

@@ -123,7 +123,7 @@ class CoupledSimulator:
             self._v_limit = resolved_speed(self.bed.time_step)
             self._reach = float(np.max(np.linalg.norm(self.bed.geom.cell_pos - rm.ref_m, axis=1)))
             self._settle()
-            self.threads = thread_choice(self.bed)  # serial or parallel cells (after the settling)
+            self.threads = thread_choice(self.bed)  # serial or parallel cells, chosen by timing
         self._e_struct0 = self.structure_energy()
         self._e_part0 = self.particle_energy()
 
@@ -166,10 +166,13 @@ class CoupledSimulator:
         self._model = (self._om2, c_relax) + self._model[2:]
         self._disc_cache = {h / n_relax: tuple(ck.discretise(self.rm.omega_rad_s, np.ones(self.rm.n_modes), dt)
                                               for dt in (h / n_relax, 0.5 * h / n_relax))}
+        threads = bed.prm[dk.P_THREADS]
+        bed.prm[dk.P_THREADS] = 1.0  # serially: one long step that cannot be timed against the other mode
         try:
             self._advance(h, np.zeros((3, 6)))
         finally:
             self._model, self._disc_cache = model, cache
+            bed.prm[dk.P_THREADS] = threads
         self.clock[:] = 0.0
         self.ledger[:] = 0.0
         self.dem_acc[:] = 0.0

@@ -6,20 +6,20 @@ simulated time, about 150 us of work at the FMU's defaults). On quiet cores two 
 whichever thread the scheduler parked, and two threads took 2.9 times one thread's time
 (``docs/studies/speed-levers.md``). Which holds depends on the host at the moment, so the
 simulator measures it: every :data:`CYCLE_STEPS` communication steps it times
-:data:`PROBE_STEPS` of them in each mode and runs the rest in the faster one. Serial and
+:data:`PROBE_STEPS` of them serially, then up to as many in parallel, and runs the rest of
+the cycle in parallel only if those took less time in all. A parallel probe ends as soon as
+it has taken as long as the serial one, so that where parallel stepping is many times slower
+a probe costs no more than the serial steps' time (under 1 % of a cycle). Serial and
 parallel stepping give bitwise the same result, so the choice changes the speed only.
 """
 
 from __future__ import annotations
 
-import statistics
-
 from mgsp_core.particles import kernels as dk
 
 #: communication steps timed in each mode per probe
 PROBE_STEPS = 8
-#: communication steps per cycle: a probe of both modes, then the faster one for the rest
-#: (a probe of the slower mode costs under 1 % of a cycle where it is three times slower)
+#: communication steps per cycle: a probe, then the faster mode for the rest
 CYCLE_STEPS = 1000
 
 
@@ -37,26 +37,29 @@ class ThreadChoice:
         self._prm = prm
         self._threads = float(prm[dk.P_THREADS])
         self._step = 0
-        self._times: tuple[list[float], list[float]] = ([], [])  # parallel, serial [s]
-        self.parallel = True  #: the mode of the last (or the current) communication step
+        self._serial_s = 0.0  # wall time of this cycle's serial probe [s]
+        self._parallel_s = 0.0  # and of its parallel probe so far [s]
+        self._lost = False  # the parallel probe of this cycle has taken as long as the serial
+        self.parallel = False  #: the mode of the last (or the current) communication step
         self.steps = [0, 0]  #: communication steps run [parallel, serial]
 
     def before_step(self) -> None:
         """Choose the mode of the next communication step."""
         k = self._step % CYCLE_STEPS
-        if k < 2 * PROBE_STEPS:
-            self.parallel = k < PROBE_STEPS
-        elif k == 2 * PROBE_STEPS:
-            par, ser = self._times
-            self.parallel = statistics.median(par) <= statistics.median(ser)
-            par.clear()
-            ser.clear()
+        if k == 0:
+            self._serial_s = self._parallel_s = 0.0
+            self._lost = False
+        self.parallel = k >= PROBE_STEPS and not self._lost
         self._prm[dk.P_THREADS] = self._threads if self.parallel else 1.0
 
     def after_step(self, wall_s: float) -> None:
         """Record the wall time [s] of the communication step just run."""
-        if self._step % CYCLE_STEPS < 2 * PROBE_STEPS:
-            self._times[0 if self.parallel else 1].append(wall_s)
+        k = self._step % CYCLE_STEPS
+        if k < PROBE_STEPS:
+            self._serial_s += wall_s
+        elif k < 2 * PROBE_STEPS and self.parallel:
+            self._parallel_s += wall_s
+            self._lost = self._parallel_s >= self._serial_s
         self.steps[0 if self.parallel else 1] += 1
         self._step += 1
 
