@@ -3,7 +3,7 @@
 The DEM steps a bed's cells in one parallel region per DEM step (a few microseconds of
 simulated time, about 150 us of work at the FMU's defaults). On quiet cores two threads take
 0.79 of one thread's wall time there; on cores that other work shares, the region waits for
-whichever thread the scheduler parked, and two threads took 2.9 times one thread's time
+whichever thread the scheduler parked, and two threads took 2 to 33 times one thread's time
 (``docs/studies/speed-levers.md``). Which holds depends on the host at the moment, so the
 simulator measures it: every :data:`CYCLE_STEPS` communication steps it times
 :data:`PROBE_STEPS` of them serially, then up to as many in parallel, and runs the rest of
