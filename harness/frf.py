@@ -481,6 +481,11 @@ def find_frf_peaks(frequency, H, prominence_db=3.0, interpolate=True):
     return FrfPeaks(index, peak_f, 10.0 ** (peak_db / 20.0))
 
 
+#: lowest highest order of the LSCF sweep tried when higher ones are singular (order 2 fits no
+#: pole pair reliably)
+LSCF_MIN_ORDER = 4
+
+
 def modal_parameters(frequency, H, approx_frequency, f_lower, f_upper,
                      frf_form="receptance", pol_order_high=30):
     """Natural frequency and damping per peak from sdypy-EMA's LSCF poles.
@@ -502,7 +507,8 @@ def modal_parameters(frequency, H, approx_frequency, f_lower, f_upper,
     frf_form : {'receptance', 'mobility', 'accelerance'}
         Kind of FRF, passed to sdypy-EMA (it matters for its residues, not the poles).
     pol_order_high : int
-        Highest polynomial order of the LSCF stabilisation sweep.
+        Highest polynomial order of the LSCF stabilisation sweep (lowered in steps of two,
+        down to :data:`LSCF_MIN_ORDER`, where the sweep's equations are singular).
 
     Returns
     -------
@@ -515,16 +521,30 @@ def modal_parameters(frequency, H, approx_frequency, f_lower, f_upper,
     if not np.all((approx_frequency > f_lower) & (approx_frequency < f_upper)):
         raise ValueError(f"approx_frequency must lie in (f_lower, f_upper) = "
                          f"({f_lower!r}, {f_upper!r}) Hz, got {approx_frequency!r}")
+    if isinstance(pol_order_high, bool) or not isinstance(pol_order_high, (int, np.integer)) \
+            or pol_order_high < LSCF_MIN_ORDER:
+        raise ValueError(f"pol_order_high = {pol_order_high!r}: must be an integer >= {LSCF_MIN_ORDER}")
     try:
         from sdypy import EMA
     except ImportError as error:
         raise ImportError("modal_parameters needs the sdypy-EMA package "
                           "(pip install sdypy-EMA)") from error
 
-    model = EMA.Model(frf=np.atleast_2d(H), freq=np.asarray(frequency, dtype=float),
-                      lower=f_lower, upper=f_upper, pol_order_high=pol_order_high,
-                      frf_form=frf_form)
-    model.get_poles(method="lscf", show_progress=False)
+    # An FRF without noise (a linear model's, or an exact record's) makes LSCF's normal
+    # equations singular from some order on, which order depending on the rounding of the
+    # machine's BLAS: the sweep is then run again two orders lower, down to LSCF_MIN_ORDER.
+    for order in range(pol_order_high, LSCF_MIN_ORDER - 1, -2):
+        model = EMA.Model(frf=np.atleast_2d(H), freq=np.asarray(frequency, dtype=float),
+                          lower=f_lower, upper=f_upper, pol_order_high=order, frf_form=frf_form)
+        try:
+            model.get_poles(method="lscf", show_progress=False)
+            break
+        except np.linalg.LinAlgError:
+            continue
+    else:
+        raise ValueError(f"pol_order_high = {pol_order_high!r}: LSCF's equations were singular at every "
+                         f"highest order from it down to {LSCF_MIN_ORDER}; the FRF over "
+                         f"{f_lower!r}-{f_upper!r} Hz holds no poles it can fit")
     # select_closest_poles moves each guess to the mean of the stable poles within +-f_window/2
     # of it, and its unstable entries are stored as 0 Hz: keep the window above 0 Hz and, with
     # several guesses, narrower than their spacing (else a strong neighbour's poles pull a

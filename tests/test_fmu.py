@@ -160,11 +160,12 @@ def test_swept_sine_frf_equals_linear_reference(fmu, md, design, axis, out_axes)
         assert err.max() < 0.01, f"{o}/{axis}: FRF error {err.max():.4f} at {fmu_est.frequency[band][err.argmax()]:.1f} Hz"
 
 
-def state_round_trip(s, n, amp, f_hz, read):
-    """Run n steps, save the state (and serialize it), run n more three times: straight on,
-    after setFMUstate, after deSerializeFMUstate. Returns the three continuations of read()."""
+def state_round_trip(s, n, inputs, read):
+    """Run n steps of the inputs(t) given, save the state (and serialize it), run n more three
+    times: straight on, after setFMUstate, after deSerializeFMUstate. Returns the three
+    continuations of read()."""
     for k in range(n):
-        s.step(1e-4, sine_inputs("z", amp, f_hz, s.t))
+        s.step(1e-4, inputs(s.t))
     state = s.s.getFMUstate()
     blob = s.s.serializeFMUstate(state)
     t0 = s.t
@@ -173,7 +174,7 @@ def state_round_trip(s, n, amp, f_hz, read):
         s.t = t0
         ys = []
         for k in range(n):
-            s.step(1e-4, sine_inputs("z", amp, f_hz, s.t))
+            s.step(1e-4, inputs(s.t))
             ys.append(read())
         return np.array(ys)
 
@@ -188,7 +189,8 @@ def state_round_trip(s, n, amp, f_hz, read):
 
 def test_state_save_restore_and_serialize_bitwise(fmu, md, unzip):
     s = Slave(fmu, md, unzip)
-    y1, y2, y3 = state_round_trip(s, 200, 1e-4, 30.0, lambda: s.get(["payload_z", "payload_az", "base_fz"]))
+    y1, y2, y3 = state_round_trip(s, 200, lambda t: sine_inputs("z", 1e-4, 30.0, t),
+                                  lambda: s.get(["payload_z", "payload_az", "base_fz"]))
     s.free()
     assert np.array_equal(y1, y2), "get/set FMU state"
     assert np.array_equal(y1, y3), "serialize/deserialize FMU state"
@@ -298,10 +300,21 @@ def test_state_with_particles_bitwise(fmu, md, unzip):
     serialize / deserialize."""
     s = Slave(fmu, md, unzip, name="p", fill_fraction=0.25, representative_cells=7)
     outs = ["payload_z", "base_fz", "particle_dissipated_energy", "particle_kinetic_energy"]
+    # the base Z at a (1 - cos(w t)), from rest without a jump, up to 0.8 g: the bed stays on the
+    # floor and in contact, and awake (above the sleep limit of 0.5 g in every cycle). A sine's
+    # start (a velocity jump) throws a 25 % bed up, after which it can touch nothing for tens
+    # of milliseconds
+    w = 2 * math.pi * 60.0
+    a = 0.8 * 9.81 / w ** 2
+
+    def on_the_floor(t):
+        return {"base_z": a * (1 - math.cos(w * t)), "base_vz": a * w * math.sin(w * t),
+                "base_az": a * w * w * math.cos(w * t)}
+
     y1, y2, y3 = state_round_trip(
-        s, 20, 2e-4, 60.0, lambda: s.get(outs) + [s.s.getInteger([s.vr["contact_count"]])[0]])
+        s, 50, on_the_floor, lambda: s.get(outs) + [s.s.getInteger([s.vr["contact_count"]])[0]])
     s.free()
-    assert y1[-1, 2] > 0.0 and y1[:, 4].max() > 0, "particles dissipate and touch"
+    assert y1[-1, 2] > 0.0 and y1[:, 4].min() > 0, "particles dissipate and touch"
     assert np.array_equal(y1, y2), "get/set FMU state"
     assert np.array_equal(y1, y3), "serialize/deserialize FMU state"
 

@@ -386,6 +386,36 @@ def test_transmissibility_rejects_unknown_kind():
         frf.transmissibility(np.ones(1000), np.ones(1000), DT, kind="force")
 
 
+def test_modal_parameters_lowers_the_order_where_lscf_is_singular(monkeypatch):
+    """Where the high orders' equations are singular (as a noise-free FRF makes them, at an
+    order that depends on the machine's rounding), the sweep is run again lower; where every
+    order is, the error names the order asked for."""
+    ema = pytest.importorskip("sdypy.EMA", reason="modal_parameters needs sdypy-EMA")
+    f = np.linspace(0.0, 100.0, 1001)
+    h = sdof_receptance(f)
+    get_poles = ema.Model.get_poles
+    tried = []
+
+    def singular_above(limit):
+        def fake(model, *args, **kwargs):
+            tried.append(model.pol_order_high)
+            if model.pol_order_high > limit:
+                raise np.linalg.LinAlgError("Singular matrix")
+            return get_poles(model, *args, **kwargs)
+        return fake
+
+    monkeypatch.setattr(ema.Model, "get_poles", singular_above(12))
+    modes = frf.modal_parameters(f, h, [FN], 5.0, 100.0, pol_order_high=20)
+    assert tried == [20, 18, 16, 14, 12]
+    assert modes.natural_frequency[0] == pytest.approx(FN, rel=1e-2), "natural frequency"
+    assert modes.damping_ratio[0] == pytest.approx(ZETA, rel=5e-2), "damping ratio"
+    monkeypatch.setattr(ema.Model, "get_poles", singular_above(0))
+    with pytest.raises(ValueError, match=r"pol_order_high = 20: LSCF's equations were singular"):
+        frf.modal_parameters(f, h, [FN], 5.0, 100.0, pol_order_high=20)
+    with pytest.raises(ValueError, match=r"pol_order_high = 2: must be an integer >= 4"):
+        frf.modal_parameters(f, h, [FN], 5.0, 100.0, pol_order_high=2)
+
+
 def test_modal_parameters_rejects_guess_outside_band():
     with pytest.raises(ValueError, match=r"approx_frequency must lie in \(f_lower, f_upper\)"):
         frf.modal_parameters(np.arange(100.0), np.ones(100), [150.0], 5.0, 99.0)
