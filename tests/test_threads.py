@@ -67,7 +67,7 @@ def test_switching_modes_leaves_the_result_bitwise_unchanged(design, reduced):
     assert sum(switched.threads.steps) == n
     switched.threads = serial.threads = None
     serial.bed.prm[dk.P_THREADS] = 1.0
-    a, b = [], []
+    a = []
     for k in range(n):
         switched.bed.prm[dk.P_THREADS] = 2.0 if k % 6 < 3 else 1.0
         a.append(shake(switched, 1, amp=3e-4, f_hz=60.0))

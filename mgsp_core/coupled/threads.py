@@ -66,7 +66,5 @@ class ThreadChoice:
 
 def thread_choice(bed) -> ThreadChoice | None:
     """A :class:`ThreadChoice` for a :class:`~mgsp_core.particles.bed.ParticleBed` that the
-    DEM would step in parallel (see ``kernels._parallel``), else None."""
-    if bed.n_cells > 1 and bed.n_particles >= dk.PARALLEL_MIN_PARTICLES and bed.prm[dk.P_THREADS] > 1.0:
-        return ThreadChoice(bed.prm)
-    return None
+    DEM would step in parallel (``kernels._parallel``), else None."""
+    return ThreadChoice(bed.prm) if dk._parallel(bed.arrays, bed.prm) else None
