@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import SweepSettings, apply_overrides, fmu_design
+from harness.presets import PEAK_BOUND, SweepSettings, apply_overrides, fmu_design
 from mgsp_core.validation import InputError
 
 __all__ = ["VARIANTS", "auto_dem_time_step", "check_variants", "convergence_table", "run_convergence",
@@ -145,7 +145,7 @@ def run_convergence(base: SweepSettings, out_dir, *, variants=None, scheduler=No
     return res
 
 
-def convergence_table(res, bound: float = 0.05) -> str:
+def convergence_table(res, bound: float = PEAK_BOUND) -> str:
     """Markdown: base peaks and each variant's relative change; changes above `bound` marked."""
     from harness.results import LABEL
 

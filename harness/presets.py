@@ -55,6 +55,9 @@ LEVEL_KINDS = ("displacement", "acceleration")
 #: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
                   55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
+#: the presets' convergence criterion: each fidelity change (and, read beside it, another
+#: packing of the particles) moves every peak with particles by less than this [-]
+PEAK_BOUND = 0.05
 #: peaks of an exact (linear, zero-fill) case are located to this [Hz] when peaks are refined:
 #: it costs nothing, and the undamped peak is about 0.05 Hz wide at half power
 EXACT_RESOLUTION_HZ = 1e-3

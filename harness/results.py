@@ -9,6 +9,8 @@
 * :func:`peak_amplification` -- the largest ``|H|`` in the sweep band and its frequency.
 * :func:`summary_table` -- Markdown: peak amplification per fill for the paper's pairs,
   the change from 25 % to 93 % fill, beside the values the paper reports.
+* :func:`packings_table` -- Markdown: with a ``seed`` grid dimension, each direct peak's
+  median, range and spread over the packings of the particles.
 * :func:`write_netcdf` / :func:`read_netcdf` (scipy engine; ``H`` stored as real and
   imaginary parts), :func:`write_csv`, :func:`write_uff58` (pyuff, one file per fill; none
   for a one-point frequency axis, which pyuff cannot write).
@@ -25,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import EXACT_RESOLUTION_HZ, SweepSettings
+from harness.presets import EXACT_RESOLUTION_HZ, PEAK_BOUND, SweepSettings
 from mgsp_core.config import OVERLAP_BOUND
 from mgsp_core.interface import AXES
 
 __all__ = ["PAPER_PAIRS", "PAPER_PEAKS", "UFF58_ONE_POINT_NOTE", "assemble", "draws_table",
-           "half_power_damping", "level_characteristics", "modal_table", "with_modal_parameters", "level_table", "peak_amplification",
+           "half_power_damping", "level_characteristics", "modal_table", "with_modal_parameters", "level_table",
+           "packings_table", "peak_amplification",
            "read_netcdf", "summary_table", "write_all", "write_csv", "write_linear_frf_csv", "write_netcdf",
            "write_uff58"]
 
@@ -363,6 +366,45 @@ def draws_table(ds) -> str:
     return "\n".join(rows)
 
 
+def packings_table(ds, bound: float = PEAK_BOUND) -> str:
+    """Markdown: with a ``seed`` dimension (packings of the particles), per direct pair and fill
+    with particles, the peak |H| over the packings (first level and other grid values): median,
+    range, spread ((largest - smallest) / median) and the peaks' frequencies. A spread of
+    `bound` [-] or more is marked: there a single run's peak cannot be converged to `bound`
+    whatever its dwell, and the range is the result (docs/studies/sweep-direction.md)."""
+    peak, f_peak = peak_amplification(ds)
+    keep = ("seed", "fill", "input", "output")
+    peak, f_peak = peak.sel(first_of_other_dims(peak, keep)), f_peak.sel(first_of_other_dims(f_peak, keep))
+    settled = peak_settled(ds)
+    settled = settled.sel(first_of_other_dims(settled, keep))
+    n = ds.sizes["seed"]
+    rows = ["| pair | fill | median | range | spread | peak frequencies |", "|---|---|---|---|---|---|"]
+    marked = unsettled = False
+    for i in ds["input"].values:
+        for f in ds["fill"].values:
+            if float(f) == 0.0:
+                continue
+            p = peak.sel(input=i, output=i, fill=f).values
+            fr = f_peak.sel(input=i, output=i, fill=f).values
+            ok = bool(settled.sel(input=i, output=i, fill=f).all())
+            mid = float(np.median(p))
+            spread = (p.max() - p.min()) / mid
+            marked |= spread >= bound
+            unsettled |= not ok
+            rows.append(f"| {LABEL[i]}/{LABEL[i]} | {100 * float(f):g} % | {_fmt(mid)}{'' if ok else '‡'} | "
+                        f"{_fmt(float(p.min()))}-{_fmt(float(p.max()))} | {100 * spread:.1f} %"
+                        f"{' **>**' if spread >= bound else ''} | "
+                        + (f"{fr.min():.4g} Hz |" if fr.min() == fr.max() else f"{fr.min():.4g}-{fr.max():.4g} Hz |"))
+    rows += ["", f"Peaks over {n} packings of the particles (`seed` {', '.join(str(v) for v in ds['seed'].values)}): "
+                 "each packing is another path of the bed to the resonant steps."]
+    if marked:
+        rows.append(f"**>** the packings' peaks spread by {100 * bound:g} % or more (the presets' "
+                    "convergence bound): one packing's peak is one sample, the range is the result.")
+    if unsettled:
+        rows.append("‡ the peak's step did not settle within the longest dwell in at least one packing.")
+    return "\n".join(rows)
+
+
 def peak_settled(ds):
     """Whether the step at each peak settled (a stepped sine; True for a swept sine).
 
@@ -608,6 +650,8 @@ def write_all(ds, out_dir) -> dict:
         tables = [summary_table(ds), ""]
     if "modal_damping_ratio" in ds:
         tables += ["## Modal parameters of the direct peaks (LSCF)", "", modal_table(ds), ""]
+    if "seed" in ds.dims and ds.sizes["seed"] > 1:
+        tables += ["## Peaks over the packings of the particles", "", packings_table(ds), ""]
     if "tolerance_seed" in ds.dims and ds.sizes["tolerance_seed"] > 1:
         tables += ["## Cross-axis peaks over the tolerance draws", "", draws_table(ds), ""]
     text = [f"# Peak amplification: ours ({settings['preset']} preset) beside the paper's", "",

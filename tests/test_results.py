@@ -15,6 +15,7 @@ from harness.results import (
     PAPER_PEAKS,
     UFF58_ONE_POINT_NOTE,
     assemble,
+    packings_table,
     peak_amplification,
     read_netcdf,
     summary_table,
@@ -217,6 +218,36 @@ def test_summary_table_marks_unsettled_peaks(ds):
     assert zz.count("‡") == 1 and "Hz‡" in zz.split("|")[3], "the 25 % Z/Z cell is marked"
     assert "did not settle within the longest dwell" in text
     assert "‡" not in summary_table(ds), "nothing is marked without unsettled steps"
+
+
+def test_packings_table_spreads_the_peaks_over_the_seeds(ds, tmp_path):
+    """With a seed dimension: per direct pair and fill with particles, the median, range and
+    spread of the peaks over the packings, computed from H; a spread of 5 % or more is marked
+    and explained (here the damping ratio differs by 0.001 between the two seeds: 6.7 % at
+    25 % fill, 2 % at 93 %); zero fill (no particles) has no row; write_all puts the table in
+    summary.md."""
+    text = packings_table(ds)
+    rows = [cells(line) for line in text.splitlines() if line.startswith("|")][2:]
+    fills = [float(f) for f in ds["fill"].values if f > 0]
+    assert [(r[0], r[1]) for r in rows] == [(f"{LABEL[i]}/{LABEL[i]}", f"{100 * f:g} %")
+                                            for i in ds["input"].values for f in fills]
+    mag = np.abs(ds["H"])
+    marks = {}
+    for name, fill, median, span, spread, where in rows:
+        i = next(a for a in ds["input"].values if LABEL[a] == name.split("/")[0])
+        p = mag.sel(input=i, output=i, fill=float(fill.removesuffix(" %")) / 100).max("frequency").values
+        lo, hi = span.split("-")
+        assert shown(median) == pytest.approx(np.median(p), rel=DISPLAYED)
+        assert (shown(lo), shown(hi)) == pytest.approx((p.min(), p.max()), rel=DISPLAYED)
+        value = (p.max() - p.min()) / np.median(p)
+        assert shown(spread.removesuffix(" **>**")) == pytest.approx(100 * value, abs=0.05)
+        assert spread.endswith("**>**") == (value >= 0.05)
+        assert where.endswith(" Hz") and abs(float(where.removesuffix(" Hz").split("-")[0]) - 30.43) < F[1] - F[0]
+        marks[fill] = spread.endswith("**>**")
+    assert marks["25 %"] and not marks["93 %"], "the bound separates the two fills' spreads"
+    assert "one packing's peak is one sample" in text
+    write_all(ds, tmp_path)
+    assert "## Peaks over the packings of the particles" in (tmp_path / "summary.md").read_text()
 
 
 def test_figures_compute_then_plot(ds, tmp_path):

@@ -22,6 +22,7 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``convergence`` on an argparse subparsers object."""
     from harness.convergence import VARIANTS
+    from harness.presets import PEAK_BOUND
 
     p = subparsers.add_parser("convergence", help="one-at-a-time fidelity changes of a preset: "
                               "do the peak amplifications move?", description=__doc__,
@@ -30,7 +31,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.set_defaults(preset="paper")
     p.add_argument("--variants", default=",".join(VARIANTS),
                    help=f"comma-separated subset of {','.join(VARIANTS)} (default all)")
-    p.add_argument("--bound", type=float, default=0.05, help="largest allowed relative change (default 0.05)")
+    p.add_argument("--bound", type=float, default=PEAK_BOUND,
+                   help=f"largest allowed relative change (default {PEAK_BOUND:g})")
     p.add_argument("--out", default="results-convergence", help="output directory")
     p.set_defaults(func=run)
     return p
