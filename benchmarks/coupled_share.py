@@ -1,15 +1,16 @@
 """Where the coupled simulator's time goes at the FMU's defaults: all of a step, or the structure.
 
-    python benchmarks/coupled_share.py [--fill 0.93] [--repeats 3] [--steps 300]
+    python benchmarks/coupled_share.py [--fill 0.93] [--cells 19] [--repeats 3] [--steps 300]
 
-The FMU's default design at the given fill (19 cells), driven as the FMU is by a 30 Hz,
+The FMU's default design at the given fill (and number of representative cells), driven as the FMU is by a 30 Hz,
 1e-4 m base Z sine from rest (:class:`harness.excitation.ContinuousSine`, a 20 ms C2 taper)
 at a 1e-4 s communication step. After `--steps`
 communication steps of warm-up, `--repeats` runs of `--steps` steps each are timed; then the
 structure's sub-steps alone (the same modal kernel with no particles,
 ``frf_benchmark.structure_substep_s``). Both are printed as wall seconds per simulated second.
 What the coupled steps take beyond the structure's is the DEM's, coupling included. Set
-NUMBA_NUM_THREADS to fix the threads. Nothing here is a test.
+NUMBA_NUM_THREADS to fix the threads; with more than one, the simulator's thread choice
+decides (its steps in each mode are printed). Nothing here is a test.
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ def main(argv=None) -> int:
     ap.add_argument("--fill", type=float, default=0.93)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--cells", type=int, default=None, help="representative cells (default the FMU's, 19)")
     a = ap.parse_args(argv)
-    sim = CoupledSimulator(fmu_design({"fill_fraction": a.fill}))
+    sim = CoupledSimulator(fmu_design({"fill_fraction": a.fill} | (
+        {} if a.cells is None else {"representative_cells": a.cells})))
     n_sub = max(1, int(np.ceil(H / sim._dt_dem - 1e-9)))
     sine = ContinuousSine(F, H, AMPLITUDE, ramp_s=RAMP).dwell((a.repeats + 1) * a.steps * H)
     z = np.vstack([sine.displacement, sine.velocity, sine.acceleration])
@@ -62,6 +65,8 @@ def main(argv=None) -> int:
           f"communication step")
     print(f"coupled steps: {statistics.median(walls):.1f} s wall per simulated second "
           f"(median of {a.repeats}, {min(walls):.1f}-{max(walls):.1f})")
+    if sim.threads is not None:
+        print(f"communication steps parallel / serial (thread choice): {sim.threads.steps[0]} / {sim.threads.steps[1]}")
     print(f"structure sub-steps alone: {structure:.2f} s wall per simulated second")
     return 0
 

@@ -10,7 +10,7 @@ import pytest
 from mgsp_core.config import Particles
 from mgsp_core.particles import honeycomb
 from mgsp_core.particles import kernels as dk
-from mgsp_core.particles.bed import bed_from_design, patch_bed
+from mgsp_core.particles.bed import PARALLEL_MIN_PARTICLES, bed_from_design, patch_bed
 from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment, shake
 from mgsp_core.validation import InputError
 
@@ -79,7 +79,7 @@ def test_same_seed_is_bitwise_identical_and_state_restores(design):
     # 32 cells at 90 % fill exceed the parallel threshold: the parallel path is checked
     def run():
         bed = patch_bed(design, 32, 0.9)
-        assert bed.n_particles >= dk.PARALLEL_MIN_PARTICLES
+        assert bed.n_particles >= PARALLEL_MIN_PARTICLES
         bed.prime()
         acc, _, _, _ = shake(bed, 2, 1e-3, 30.0, 600)
         return bed, acc

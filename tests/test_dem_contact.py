@@ -3,6 +3,7 @@
 import dataclasses
 import math
 
+import numba
 import numpy as np
 import pytest
 from numba import njit
@@ -259,22 +260,37 @@ def test_time_step_rule():
         choose_time_step(dataclasses.replace(p, time_step_s=1e-4))
 
 
-def test_cells_step_in_parallel_only_with_threads_to_spare():
-    """A big bed is stepped in parallel only when the layer found more than one numba thread
-    (a sweep gives each concurrent case its share of the cores)."""
-    bed = dk.allocate_bed(np.full(2, dk.PARALLEL_MIN_PARTICLES // 2 + 1))
+def test_cells_step_in_parallel_when_the_layer_gives_them_threads():
+    """The kernel steps a bed's cells in parallel when prm[P_THREADS] says more than one
+    thread and there is more than one cell; the layer decides (below)."""
+    bed = dk.allocate_bed(np.full(2, 10))
     prm = np.zeros(dk.N_PRM)
     prm[dk.P_THREADS] = 1
     assert not dk._parallel(bed, prm)
     prm[dk.P_THREADS] = 2
     assert dk._parallel(bed, prm)
-    assert not dk._parallel(dk.allocate_bed([dk.PARALLEL_MIN_PARTICLES + 10]), prm)  # one cell
-    assert not dk._parallel(dk.allocate_bed([10, 10]), prm)  # small
+    assert not dk._parallel(dk.allocate_bed([2000]), prm)  # one cell
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_a_bed_stepped_without_timing_uses_threads_from_the_threshold(design):
+    """build_bed gives a bed the caller's threads from PARALLEL_MIN_PARTICLES particles on, a
+    smaller one a single thread (no coupled simulator times it)."""
+    from mgsp_core.particles.bed import PARALLEL_MIN_PARTICLES, patch_bed
+
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(2)
+        small = patch_bed(design, 4, 0.25)
+        big = patch_bed(design, 19, 0.93)  # the FMU's default bed
+    finally:
+        numba.set_num_threads(before)
+    assert small.prm[dk.P_THREADS] == 1 and not dk._parallel(small.arrays, small.prm)
+    assert small.n_particles > 0 and big.n_particles >= PARALLEL_MIN_PARTICLES and big.prm[dk.P_THREADS] == 2
+    assert dk._parallel(big.arrays, big.prm)
 
 
 def test_bed_records_the_callers_thread_count(design):
-    import numba
-
     from mgsp_core.particles.bed import contact_parameters
 
     before = numba.get_num_threads()

@@ -10,7 +10,9 @@ from conftest import shake
 
 from mgsp_core.coupled import threads
 from mgsp_core.coupled.simulator import CoupledSimulator
+from mgsp_core.coupled.threads import thread_choice
 from mgsp_core.particles import kernels as dk
+from mgsp_core.particles.bed import PARALLEL_MIN_PARTICLES, patch_bed
 
 
 def run_cycle(choice, parallel_s, serial_s, n):
@@ -23,14 +25,16 @@ def run_cycle(choice, parallel_s, serial_s, n):
     return modes
 
 
-@pytest.mark.parametrize("parallel_s,serial_s,probed,held", [(0.8, 1.0, 8, True), (2.9, 1.0, 3, False),
-                                                             (40.0, 1.0, 1, False)])
+@pytest.mark.parametrize("parallel_s,serial_s,probed,held", [(0.7, 1.0, 8, True), (0.85, 1.0, 8, False),
+                                                             (2.9, 1.0, 3, False), (40.0, 1.0, 1, False)])
 def test_the_faster_mode_is_held_until_the_next_probe(parallel_s, serial_s, probed, held):
-    """A probe times PROBE_STEPS serial steps, then parallel ones until they have taken as long
-    in all (8, 8.7 and 40 s against 8 s here), and the cycle runs on in the faster mode."""
+    """A probe times PROBE_STEPS serial steps, then parallel ones until they have taken
+    PARALLEL_GAIN (0.8) of the serial steps' time in all (6.4 s here: reached at the 8th step
+    at 0.85 s a step, the 3rd at 2.9 s, the 1st at 40 s; not at 0.7 s), and the cycle runs on
+    in parallel only if they did not."""
+    assert threads.PARALLEL_GAIN == 0.8
     prm = np.zeros(dk.N_PRM)
-    prm[dk.P_THREADS] = 2.0
-    choice = threads.ThreadChoice(prm)
+    choice = threads.ThreadChoice(prm, 2)
     p, cycle = threads.PROBE_STEPS, threads.CYCLE_STEPS
     modes = run_cycle(choice, parallel_s, serial_s, cycle + 2 * p + 1)
     assert modes[:p + probed] == [False] * p + [True] * probed
@@ -40,10 +44,27 @@ def test_the_faster_mode_is_held_until_the_next_probe(parallel_s, serial_s, prob
     assert choice.steps == [modes.count(True), modes.count(False)]
 
 
-def test_a_bed_that_is_stepped_serially_gets_no_choice(design, reduced):
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_a_bed_gets_a_choice_with_threads_and_cells_to_share(design, reduced):
+    """With two threads a small bed (7 cells at 25 % fill, under the threshold of a bed stepped
+    without timing) gets a choice, which starts each cycle serially and probes parallel
+    stepping; with one thread, or one cell, none (the bed then stays serial)."""
     d = dataclasses.replace(design, particles=dataclasses.replace(
         design.particles, fill_fraction=0.25, representative_cells=7))
-    assert CoupledSimulator(d, reduced).threads is None  # under PARALLEL_MIN_PARTICLES
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(2)
+        small = CoupledSimulator(d, reduced)
+        numba.set_num_threads(1)
+        single = CoupledSimulator(d, reduced)
+    finally:
+        numba.set_num_threads(before)
+    assert small.bed.n_particles < PARALLEL_MIN_PARTICLES and small.bed.prm[dk.P_THREADS] == 1
+    assert small.threads is not None and single.threads is None
+    shake(small, threads.PROBE_STEPS + 1, amp=3e-4, f_hz=60.0)
+    assert small.threads.steps == [1, threads.PROBE_STEPS] and small.bed.prm[dk.P_THREADS] == 2
+    one = patch_bed(design, 1, 0.25)
+    assert thread_choice(one) is None
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")

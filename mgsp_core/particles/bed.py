@@ -35,7 +35,7 @@ from mgsp_core.validation import InputError
 
 __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "contact_parameters",
            "ParticleBed", "build_bed", "bed_from_design", "patch_bed", "SETTLE_RESTITUTION",
-           "MAX_DISTINCT_PACKINGS"]
+           "MAX_DISTINCT_PACKINGS", "PARALLEL_MIN_PARTICLES"]
 
 #: restitution used while settling a bed (dissipative, to come to rest quickly)
 SETTLE_RESTITUTION = 0.2
@@ -49,6 +49,13 @@ MAX_DISTINCT_PACKINGS = 64
 TIME_STEP_SAFETY = 0.3
 #: default largest impact speed for the Hertz time when nothing better is known [m/s]
 DEFAULT_IMPACT_SPEED = 1.0
+#: a bed stepped without timing (a cell experiment, a benchmark: no coupled simulator to
+#: choose, mgsp_core.coupled.threads) is stepped on the caller's numba threads only from this
+#: many particles, else on one: a parallel region per DEM step costs ~10 us, and far more on
+#: shared cores. Measured through the FMU at its defaults in the fifth session (2 quiet cores,
+#: docs/studies/speed-levers.md): at 1463 particles two threads took 0.79 of one's wall time,
+#: at 1064 0.99
+PARALLEL_MIN_PARTICLES = 1400
 #: particles moving with their walls to within this speed are quiet (may sleep) [m/s]
 SLEEP_SPEED_M_S = 1e-3
 #: sideways wall accelerations below this fraction of g count as none for sleeping [-]: under
@@ -419,6 +426,8 @@ def build_bed(p: Particles, top: TopPlatform, centres_m: np.ndarray, weights: np
         n, beds = _packings(p, prm, wall_n[0], h, p.fill_fraction, npk, per_cell,
                             0.25 * min(ts.rayleigh_s, ts.hertz_s))
     arrays = dk.allocate_bed(np.full(ncell, n))
+    if ncell * n < PARALLEL_MIN_PARTICLES:
+        prm[dk.P_THREADS] = 1.0
     if n:
         for c in range(ncell):
             arrays.x[c * n:(c + 1) * n] = beds.positions_m[c % len(beds.positions_m)]

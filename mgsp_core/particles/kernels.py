@@ -70,7 +70,7 @@ P_SLEEP_AV = 20  # downward wall acceleration below which a cell may sleep [m/s^
 P_SLEEP_AH = 21  # horizontal wall acceleration below which a cell may sleep [m/s^2]
 P_SLEEP_V = 22  # particle speed relative to the walls below which a cell is quiet [m/s]
 P_SLEEP_N = 23  # steps a cell's walls must stay below the limits before it may sleep [-]
-P_THREADS = 24  # numba threads the caller runs with (see _parallel) [-]
+P_THREADS = 24  # numba threads the cells may be stepped on (see _parallel) [-]
 N_PRM = 25
 
 #: maximum number of Verlet neighbours j > i of one particle
@@ -889,24 +889,15 @@ def _keep_cell_u(c, cell_u, dcx, dcy, dcz, u):
     cell_u[c, 5] = u[5]
 
 
-#: beds with fewer particles than this (or a single cell) are stepped on one thread: a
-#: parallel region costs ~10 us per step, and much more when the cores are shared. Measured
-#: through the FMU at its defaults (19 cells, 30 Hz 1e-4 m base Z, 2 quiet cores, three
-#: alternated pairs, docs/studies/speed-levers.md): at 93 % fill (1463 particles) two threads
-#: take 0.79 of one's wall time (38.4 against 48.4 s per simulated second), at 75 % (1064)
-#: 0.99 (33.1 against 33.3); the result is bitwise the same
-PARALLEL_MIN_PARTICLES = 1400
-
-
 @njit(cache=True)
 def _parallel(bed, prm):
-    """Whether the bed's cells are stepped in parallel: more than one cell, at least
-    PARALLEL_MIN_PARTICLES particles and more than one thread in ``prm[P_THREADS]`` (the
-    layer writes the caller's ``numba.get_num_threads()`` there; a sweep gives each of its
-    concurrent cases its share of the cores, so that no thread spins on a core that another
-    case needs)."""
+    """Whether the bed's cells are stepped in parallel: more than one cell and more than one
+    thread in ``prm[P_THREADS]`` (the layer decides: ``bed.build_bed`` writes the caller's
+    ``numba.get_num_threads()`` there for a bed of at least ``bed.PARALLEL_MIN_PARTICLES``
+    particles, else 1; the coupled simulator's ``ThreadChoice`` sets it before each
+    communication step). Serial and parallel stepping give bitwise the same result."""
     ncell = bed.cell_start.shape[0] - 1
-    return ncell > 1 and bed.cell_start[ncell] >= PARALLEL_MIN_PARTICLES and prm[P_THREADS] > 1.0
+    return ncell > 1 and prm[P_THREADS] > 1.0
 
 
 @njit(cache=True, parallel=True)
