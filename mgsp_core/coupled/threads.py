@@ -1,8 +1,8 @@
 """Serial or parallel stepping of a bed's cells, chosen by timing both while the simulator runs.
 
 The DEM steps a bed's cells in one parallel region per DEM step (a few microseconds of
-simulated time). On quiet cores two threads take about half of one thread's wall time there,
-from small beds to the FMU's default (docs/studies/speed-levers.md, ninth session); on cores
+simulated time). On quiet cores two threads took 0.52-0.73 of one thread's wall time there,
+on beds of 210 to 1463 particles (docs/studies/speed-levers.md, ninth session); on cores
 that other work shares, the region waits for whichever thread the scheduler parked, and two
 threads took 2 to 33 times one thread's time (eighth session). Which holds depends on the
 host at the moment, so the simulator measures it, for every bed of more than one cell
@@ -26,7 +26,7 @@ PROBE_STEPS = 8
 #: communication steps per cycle: a probe, then the faster mode for the rest
 CYCLE_STEPS = 1000
 #: parallel stepping is kept for a cycle only if its probe took less than this fraction of the
-#: serial probe's time [-]. On quiet cores it takes 0.50-0.70 on beds of 434-1463 particles;
+#: serial probe's time [-]. On quiet cores it took 0.52-0.73 on beds of 210-1463 particles;
 #: a probe that another process's work disturbed (two cases probing at once) was seen to pick
 #: it at parity and slow both (docs/studies/speed-levers.md, ninth session)
 PARALLEL_GAIN = 0.8
