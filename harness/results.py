@@ -373,10 +373,8 @@ def packings_table(ds, bound: float = PEAK_BOUND) -> str:
     `bound` [-] or more is marked: there a single run's peak cannot be converged to `bound`
     whatever its dwell, and the range is the result (docs/studies/sweep-direction.md)."""
     peak, f_peak = peak_amplification(ds)
-    keep = ("seed", "fill", "input", "output")
-    peak, f_peak = peak.sel(first_of_other_dims(peak, keep)), f_peak.sel(first_of_other_dims(f_peak, keep))
-    settled = peak_settled(ds)
-    settled = settled.sel(first_of_other_dims(settled, keep))
+    sel = first_of_other_dims(peak, ("seed", "fill", "input", "output"))
+    peak, f_peak, settled = peak.sel(sel), f_peak.sel(sel), peak_settled(ds).sel(sel)
     n = ds.sizes["seed"]
     rows = ["| pair | fill | median | range | spread | peak frequencies |", "|---|---|---|---|---|---|"]
     marked = unsettled = False

@@ -11,8 +11,8 @@ whatever its size: every :data:`CYCLE_STEPS` communication steps it times
 the cycle in parallel only if those took less than :data:`PARALLEL_GAIN` of the serial
 steps' time. A parallel probe ends as soon as it has taken that long, so that where parallel
 stepping is many times slower a probe costs no more than the serial steps' time (under 1 %
-of a cycle). Serial and
-parallel stepping give bitwise the same result, so the choice changes the speed only.
+of a cycle). Serial and parallel stepping give bitwise the same result, so the choice changes
+the speed only.
 """
 
 from __future__ import annotations

@@ -892,10 +892,10 @@ def _keep_cell_u(c, cell_u, dcx, dcy, dcz, u):
 @njit(cache=True)
 def _parallel(bed, prm):
     """Whether the bed's cells are stepped in parallel: more than one cell and more than one
-    thread in ``prm[P_THREADS]`` (the layer decides: ``bed.build_bed`` writes the caller's
-    ``numba.get_num_threads()`` there for a bed of at least ``bed.PARALLEL_MIN_PARTICLES``
-    particles, else 1; the coupled simulator's ``ThreadChoice`` sets it before each
-    communication step). Serial and parallel stepping give bitwise the same result."""
+    thread in ``prm[P_THREADS]`` (the layer decides: ``bed.contact_parameters`` writes the
+    caller's ``numba.get_num_threads()`` there, ``bed.build_bed`` 1 for a bed of fewer than
+    ``bed.PARALLEL_MIN_PARTICLES`` particles, and the coupled simulator's ``ThreadChoice``
+    sets it before each communication step). Serial and parallel stepping give bitwise the same result."""
     ncell = bed.cell_start.shape[0] - 1
     return ncell > 1 and prm[P_THREADS] > 1.0
 
