@@ -108,6 +108,20 @@ def test_bad_step_size(sim0):
         sim0.step(0.0, np.zeros((3, 6)))
 
 
+def test_step_wall_speed_kernel_equals_its_matrix_form(reduced):
+    """The step guard's wall-speed kernel is the reduced model's matrix form (to round-off: its
+    sums run in another order than BLAS's)."""
+    from mgsp_core.coupled import kernels as ck
+
+    rng = np.random.default_rng(3)
+    qd, inp = 1e-3 * rng.standard_normal(reduced.n_modes), rng.standard_normal((3, 6))
+    phi, rig = np.ascontiguousarray(reduced.phi_top), np.ascontiguousarray(reduced.rigid_top)
+    h, reach = 1e-4, 0.07  # [s, m]
+    v_top = rig @ (np.abs(inp[1]) + np.abs(inp[2]) * h) + np.abs(phi @ qd)
+    speed = ck.step_wall_speed(phi, rig, qd, inp, h, reach, np.empty(6))
+    assert speed == pytest.approx(np.linalg.norm(v_top[:3]) + np.linalg.norm(v_top[3:]) * reach, rel=1e-12)
+
+
 def test_leg_response_equals_the_linear_model(design):
     """The simulator's bellows strokes and largest hinge bending under a steady 30 Hz X sine
     (zeta = 0.05 to settle) equal the linear model's, leg_transmissibility x amplitude (1 %)."""

@@ -12,12 +12,16 @@ from mgsp_core.particles import kernels as dk
 from mgsp_core.particles.bed import bed_from_design
 
 
-@pytest.fixture(scope="module")
-def bed(design):
+def calm_bed(design):
     b = bed_from_design(design, fill=0.25)
     b.prm[dk.P_SLEEP_N] = 20  # short calm period: the test steps from Python
     b.prime(np.zeros(3))
     return b
+
+
+@pytest.fixture(scope="module")
+def bed(design):
+    return calm_bed(design)
 
 
 def step(bed, udd, n=1):
@@ -41,6 +45,26 @@ def test_calm_quiet_cells_sleep_and_carry_weight_and_inertia(bed, design):
     assert out[0] == pytest.approx(-m * a[0], rel=1e-12)
     assert out[2] == pytest.approx(-m * (g + a[2]), rel=1e-12)
     assert acc[1:].tolist() == [0.0, 0.0, 0.0]
+
+
+def test_kinetic_energy_is_energys_kinetic_parts_bitwise(design):
+    """The kinetic-only sum (the FMU's output at every step) is energy()'s kinetic plus
+    rotational parts, bit for bit, asleep and awake."""
+    bed = calm_bed(design)
+    step(bed, np.zeros(6), 25)
+    assert np.all(bed.arrays.sleep == 1)
+    a, v = np.zeros(6), np.array([1e-3, 0.0, 2e-3, 0.0, 0.0, 0.05])  # [m/s, rad/s]
+    a[0] = 0.4 * bed.prm[dk.P_SLEEP_AH]
+    out, acc = np.zeros(6), np.zeros(4)
+    bed.step(np.zeros(3), np.zeros(6), v, a, out, acc)  # asleep, moving with the walls
+    assert np.all(bed.arrays.sleep == 1)
+    e = bed.energy()
+    assert bed.kinetic_energy() == e["kinetic_j"] + e["rotational_j"] > 0.0
+    a[0] = 2.0 * bed.prm[dk.P_SLEEP_AH]
+    step(bed, a, 20)  # awake
+    assert np.all(bed.arrays.sleep == 0)
+    e = bed.energy()
+    assert bed.kinetic_energy() == e["kinetic_j"] + e["rotational_j"] > 0.0
 
 
 @pytest.mark.parametrize("axis, limit", [(2, dk.P_SLEEP_AV), (0, dk.P_SLEEP_AH)])

@@ -503,7 +503,8 @@ def test_presets_levels_pass_the_contact_guard_at_the_undamped_resonance(preset)
     contact the quick preset's X input failed this, and mgsp sweep with it.)"""
     from harness.presets import fmu_design
     from harness.sweep import Case
-    from mgsp_core.coupled.simulator import resolved_speed, wall_speed
+    from mgsp_core.coupled.kernels import wall_speed
+    from mgsp_core.coupled.simulator import resolved_speed
     from mgsp_core.particles.bed import choose_time_step
     from mgsp_core.particles.honeycomb import honeycomb_layout
     from mgsp_core.structure.linear import modal_transmissibility

@@ -18,6 +18,8 @@ work the particle wrench does on the platform (W . delta u_top, exact for a held
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -252,6 +254,32 @@ def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench,
     clock[0] += h
     clock[1] = h
     outputs(model, base, q, qd, wrench, q_eq, wrench_eq, out)
+
+
+@njit(cache=True)
+def wall_speed(v_top, reach_m):
+    """The guard's bound on the cell walls' speed [m/s]: the top platform's velocity (6,)
+    [m/s, rad/s] at the payload CM, its translation plus its rotation times the cells' largest
+    distance from the CM `reach_m` [m]."""
+    vt = math.sqrt(v_top[0] * v_top[0] + v_top[1] * v_top[1] + v_top[2] * v_top[2])
+    vr = math.sqrt(v_top[3] * v_top[3] + v_top[4] * v_top[4] + v_top[5] * v_top[5])
+    return vt + vr * reach_m
+
+
+@njit(cache=True)
+def step_wall_speed(phi_top, rigid_top, qd, inp, h, reach_m, v_top):
+    """:func:`wall_speed` of a communication step of h [s] from its start: the base's velocity
+    and acceleration from inp (3, 6) bounded over the step, the platform's modal velocity qd
+    (n,) now; v_top (6,) scratch, written with the bounding velocity [m/s, rad/s]."""
+    for i in range(6):
+        s = 0.0
+        for k in range(6):
+            s += rigid_top[i, k] * (abs(inp[1, k]) + abs(inp[2, k]) * h)
+        r = 0.0
+        for m in range(qd.shape[0]):
+            r += phi_top[i, m] * qd[m]
+        v_top[i] = s + abs(r)
+    return wall_speed(v_top, reach_m)
 
 
 @njit(cache=True)

@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from mgsp_core.particles.bed import TimeStep
 
 __all__ = ["CoupledSimulator", "StepRefused", "MAX_STRUCTURAL_STEP_S", "MIN_CONTACT_STEPS", "RELAX_TIME_S",
-           "resolved_speed", "wall_speed"]
+           "resolved_speed"]
 
 #: longest sub-step of the modal equations without particles [s] (the ledger's quadrature)
 MAX_STRUCTURAL_STEP_S = 1e-4
@@ -61,13 +61,6 @@ def resolved_speed(ts: TimeStep) -> float:
     steps, from the DEM's own Hertz time (particle-particle, the shorter contact) at its design
     impact speed; t_H ~ v^(-1/5)."""
     return ts.impact_speed_m_s * (ts.hertz_s / (MIN_CONTACT_STEPS * ts.time_step_s)) ** 5
-
-
-def wall_speed(v_top: np.ndarray, reach_m: float) -> float:
-    """The guard's bound on the cell walls' speed [m/s]: the top platform's velocity (6,)
-    [m/s, rad/s] at the payload CM, its translation plus its rotation times the cells' largest
-    distance from the CM `reach_m` [m]."""
-    return float(np.linalg.norm(v_top[:3]) + np.linalg.norm(v_top[3:]) * reach_m)
 
 
 class StepRefused(InputError):
@@ -112,6 +105,7 @@ class CoupledSimulator:
         # scratch
         self._work = np.zeros((12, max(6, n)))
         self._inp = np.zeros((3, 6))
+        self._v_top = np.zeros(6)
         self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
         self.bed = None
         self.threads = None  # ThreadChoice of a bed stepped in parallel
@@ -224,8 +218,7 @@ class CoupledSimulator:
         """Refuse a step the DEM cannot resolve: wall speeds beyond what its time step allows."""
         if self.bed is None:
             return
-        v_top = self._rig @ (np.abs(inp[1]) + np.abs(inp[2]) * h) + np.abs(self._phi @ self.qd)
-        speed = wall_speed(v_top, self._reach)
+        speed = ck.step_wall_speed(self._phi, self._rig, self.qd, inp, h, self._reach, self._v_top)
         if speed > self._v_limit:
             raise StepRefused(
                 f"base motion too fast for the DEM time step: wall speed up to {speed:.3g} m/s in this "
@@ -304,10 +297,7 @@ class CoupledSimulator:
 
     def particle_kinetic_energy(self) -> float:
         """Translational and rotational kinetic energy of the particles [J] (0 without)."""
-        if self.bed is None:
-            return 0.0
-        e = self.bed.energy()
-        return e["kinetic_j"] + e["rotational_j"]
+        return 0.0 if self.bed is None else self.bed.kinetic_energy()
 
     def max_overlap_ratio(self) -> float:
         """The largest contact overlap over the particle radius in any simulated cell since

@@ -370,7 +370,7 @@ class ParticleBed:
 
     def check_status(self) -> None:
         st = self.arrays.status
-        if np.any(st != 0):
+        if st.any():
             raise RuntimeError(f"DEM neighbour list overflow in cells {np.nonzero(st)[0].tolist()}")
 
     # --- energy and state ----------------------------------------------------------------
@@ -384,6 +384,11 @@ class ParticleBed:
         d = {k: float(v) for k, v in zip(names, out)}
         d["total_j"] = float(out.sum())
         return d
+
+    def kinetic_energy(self) -> float:
+        """Weighted translational plus rotational kinetic energy of the particles [J]: the
+        ``kinetic_j + rotational_j`` of :meth:`energy`, bitwise, without its contact sums."""
+        return dk.bed_kinetic_energy(self.arrays, self.geom, self.prm)
 
     def get_state(self) -> dict:
         """Copies of every state array (positions, velocities, angular velocities, forces,

@@ -1030,6 +1030,30 @@ def bed_energy(bed, geom, prm, out):
 
 
 @njit(cache=True)
+def bed_kinetic_energy(bed, geom, prm):
+    """Weighted translational plus rotational kinetic energy [J]: ``out[0] + out[1]`` of
+    :func:`bed_energy`, summed in the same order (bitwise equal)."""
+    kt_sum = 0.0
+    kr_sum = 0.0
+    for c in range(bed.cell_start.shape[0] - 1):
+        wt = geom.weights[c]
+        if bed.sleep[c] == 1:
+            kt, kr, _ = _rigid_energy(c, bed, geom, prm)
+            kt_sum += wt * kt
+            kr_sum += wt * kr
+            continue
+        v, w = bed.v, bed.w
+        kt = 0.0
+        kr = 0.0
+        for i in range(bed.cell_start[c], bed.cell_start[c + 1]):
+            kt += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]
+            kr += w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2]
+        kt_sum += wt * 0.5 * prm[P_M] * kt
+        kr_sum += wt * 0.5 * prm[P_I] * kr
+    return kt_sum + kr_sum
+
+
+@njit(cache=True)
 def _cell_escape(c, bed, worst):
     """The larger of worst and the largest distance [m] by which a particle centre of cell c
     lies outside one of the cell's current wall planes (``planes[c]``); a sleeping cell's
