@@ -71,7 +71,7 @@ def run_direct(settings, case: Case) -> dict:
     """One stepped-sine case on the simulator; timings, counts and the per-step estimates."""
     a = case.input
     axis = AXES.index(a)
-    h = settings.output_interval_s
+    h = settings.communication_step(case.parameters(settings))
     t0 = time.perf_counter()
     sim = CoupledSimulator(fmu_design(case.parameters(settings)))
     t_init = time.perf_counter() - t0
@@ -102,7 +102,7 @@ def run_direct(settings, case: Case) -> dict:
     measured = float(np.sum(np.diff(rec.measure_slices, axis=1))) * h
     simulated = rec.excitation.time.size * h
     t_sub = structure_substep_s(sim, n_sub, h)
-    return {"init_s": t_init, "run_s": t_run, "step_calls_s": tally["sim_s"],
+    return {"init_s": t_init, "run_s": t_run, "step_calls_s": tally["sim_s"], "communication_step_s": h,
             "comm_steps": tally["steps"], "simulated_s": simulated, "measured_s": measured,
             "particles": int(counts.sum()), "dem_substeps": tally["steps"] * n_sub,
             "awake_particle_steps": tally["awake_particle_steps"],
@@ -167,7 +167,7 @@ def main(argv=None) -> int:
     ps = r["particles"] * r["dem_substeps"]
     print(f"case: fill {100 * a.fill:g} %, input {a.input}, {len(settings.frequencies_hz)} steps "
           f"{min(settings.frequencies_hz):g}-{max(settings.frequencies_hz):g} Hz, "
-          f"{r['particles']} particles, communication step {settings.output_interval_s:g} s")
+          f"{r['particles']} particles, communication step {r['communication_step_s']:.4g} s")
     print(f"wall time (simulator, {a.repeats} runs): median {wall['median']:.1f} s "
           f"(min {wall['min']:.1f}, max {wall['max']:.1f})")
     print(f"simulated {r['simulated_s']:.2f} s ({r['comm_steps']} communication steps, "

@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import PEAK_BOUND, SweepSettings, apply_overrides, fmu_design
+from harness.presets import PEAK_BOUND, SweepSettings, apply_overrides, auto_dem_time_step, fmu_design
 from mgsp_core.validation import InputError
 
-__all__ = ["VARIANTS", "auto_dem_time_step", "check_variants", "convergence_table", "run_convergence",
+__all__ = ["VARIANTS", "check_variants", "convergence_table", "run_convergence",
            "variant_settings"]
 
 #: variant name -> what it changes
@@ -56,21 +56,9 @@ def check_variants(names) -> list:
     return names
 
 
-def _particles(parameters: dict):
-    """The particle settings the FMU uses with a sweep's fixed FMU parameters."""
-    return fmu_design(parameters).particles
-
-
-def auto_dem_time_step(parameters: dict) -> float:
-    """The DEM time step [s] the FMU uses with these parameters (set or automatic)."""
-    from mgsp_core.particles.bed import choose_time_step
-
-    return choose_time_step(_particles(parameters)).time_step_s
-
-
 def variant_settings(base: SweepSettings) -> dict:
     """``{"base": base, variant: settings}`` for every variant of :data:`VARIANTS`."""
-    particles = _particles(base.parameters)
+    particles = fmu_design(base.parameters).particles
     modulus = particles.youngs_modulus_pa
     out = {"base": base}
     out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * particles.representative_cells})

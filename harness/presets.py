@@ -18,6 +18,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 
@@ -132,7 +133,8 @@ class SweepSettings:
     ramp_s : float
         C2 taper at each end of the sweep [s].
     output_interval_s : float
-        Communication step = output interval [s]; ``f_end < 1 / (2 output_interval_s)``.
+        Longest communication step = output interval [s]; ``f_end < 1 / (2
+        output_interval_s)``. A case with particles runs at :meth:`communication_step`.
     amplitude_m, amplitude_rad : float
         Base displacement amplitude of a translational [m] and a rotational [rad] input
         (without `levels`).
@@ -386,7 +388,20 @@ class SweepSettings:
                 d.pop(k)
         if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:
             d["step_line"] = "largest"  # the dwell rule fits each step's ringing lines (harness.stepped)
+        d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         return d
+
+    def communication_step(self, parameters: dict) -> float:
+        """The communication step [s] of a case with these FMU parameter values:
+        `output_interval_s`, or with particles the longest whole number of the FMU's DEM steps
+        within it. The coupled step cuts a communication step into the fewest equal DEM steps
+        no longer than the DEM's own, so 2e-5 s would take 7 of 2.86 us where the DEM asks for
+        3.24 us (13 % more DEM steps); 6 of 3.24 us take 1.95e-5 s."""
+        h = self.output_interval_s
+        if parameters.get("fill_fraction", 0.0) <= 0.0:
+            return h
+        dt = auto_dem_time_step(parameters)
+        return h if dt >= h else math.floor(h / dt + 1e-9) * dt
 
     def digest(self) -> str:
         """Short hash of :meth:`excitation_key` (cases computed under other settings are not reused)."""
@@ -430,6 +445,13 @@ def fmu_design(parameters: dict):
     return design_from_parameters(values, values.pop(CONFIG_FILE, ""))
 
 
+def auto_dem_time_step(parameters: dict) -> float:
+    """The DEM time step [s] the FMU uses with these parameter values (set or automatic)."""
+    from mgsp_core.particles.bed import choose_time_step
+
+    return choose_time_step(fmu_design(parameters).particles).time_step_s
+
+
 def _as_tuple(v):
     if isinstance(v, str):
         return tuple(s.strip() for s in v.split(",") if s.strip())
@@ -468,7 +490,7 @@ PRESET_AMPLITUDE_M, PRESET_AMPLITUDE_RAD = 1e-4, 1e-4
 #: the quick preset: the paper's grid at a fidelity that finishes in about 10 minutes on 2 cores.
 #: Cheaper than converged, all recorded in the results: the band of the suspension modes
 #: (10-60 Hz, where every peak the paper reports lies) swept in 6 s with a 1 s tail and a
-#: 1e-4 s communication step (f_max h = 6e-3); 7 representative cells (mass- and
+#: 1e-4 s communication step (f_max h = 6e-3; with particles 5 DEM steps, 9.36e-5 s); 7 representative cells (mass- and
 #: inertia-matched) instead of 19; the particle modulus softened to 6e7 Pa (DEM step about
 #: 1.9e-5 s; the Hertz contact time, about 0.2 ms, stays under 1 % of the 30 Hz period; not
 #: converged: up to about 20 % off in dissipated power, docs/studies/modulus-cells.md); and a

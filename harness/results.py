@@ -5,7 +5,8 @@
   ``H`` (complex transmissibility, payload
   CM displacement over base displacement, m/m, rad/rad, or mixed for translation-rotation
   pairs), ``coherence``, per-case ``dissipated_energy_j``, ``max_kinetic_energy_j``,
-  ``wall_time_s``; the settings as JSON in ``attrs['settings']``.
+  ``wall_time_s``, ``communication_step_s`` (nan where exact); the settings as JSON in
+  ``attrs['settings']``.
 * :func:`peak_amplification` -- the largest ``|H|`` in the sweep band and its frequency.
 * :func:`summary_table` -- Markdown: peak amplification per fill for the paper's pairs,
   the change from 25 % to 93 % fill, beside the values the paper reports.
@@ -84,7 +85,7 @@ def assemble(results: dict, settings: SweepSettings):
     H = np.full(shape_case + [len(AXES), freq.size], np.nan + 0j)
     coh = np.full(H.shape, np.nan)
     per_case = {k: np.full(shape_case, np.nan) for k in
-                ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s",
+                ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s", "communication_step_s",
                  "max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad",
                  "max_overlap_ratio")}
     within = np.ones(shape_case, dtype=bool)

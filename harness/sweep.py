@@ -162,7 +162,8 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         displacement [m or rad] for the outputs x, y, z, rx, ry, rz; ``coherence`` (6, n_f)
         [-] (nan for a stepped sine); ``dissipated_energy_j``,
         ``max_kinetic_energy_j`` [J]; ``max_overlap_ratio``, the largest contact overlap over
-        the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``host`` pid;
+        the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``communication_step_s``
+        [s] (:meth:`SweepSettings.communication_step`; nan where exact); ``host`` pid;
         stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
         :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; per step
         (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
@@ -191,6 +192,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         "max_kinetic_energy_j": float(np.max(m.outputs["particle_kinetic_energy"])),
         "max_overlap_ratio": float(np.max(m.outputs["particle_overlap_max"])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
+        "communication_step_s": np.nan if m.exact else settings.communication_step(case.parameters(settings)),
         "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact, **m.per_step,
     }
 
@@ -268,7 +270,7 @@ def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured
     from harness.frf import transmissibility
     from harness.master import base_motion_input
 
-    h = s.output_interval_s
+    h = s.communication_step(case.parameters(s))
     amplitude, kind = _base_amplitude(case, s)
     ex = linear_sweep(s.f_start, s.f_end, s.sweep_duration_s, h, amplitude, amplitude_kind=kind,
                       t_ramp=s.ramp_s, t_tail=s.tail_s)
@@ -320,11 +322,11 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     from harness.stepped import measure_stepped
 
     a = case.input
-    advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, s.output_interval_s,
-                                 case.parameters(s))
+    h = s.communication_step(case.parameters(s))
+    advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, h, case.parameters(s))
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     amplitude, kind = _base_amplitude(case, s)
-    steps = measure_stepped(advance, y0, s.run_order(), s.output_interval_s, amplitude,
+    steps = measure_stepped(advance, y0, s.run_order(), h, amplitude,
                             s.dwell_rule(), judged, amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation

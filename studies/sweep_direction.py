@@ -41,7 +41,7 @@ def path(args, frequencies):
     fill, axis, cells, seed = args
     s = dataclasses.replace(PAPER, fills=(fill,), inputs=(axis,),
                             parameters={"representative_cells": cells, "seed": seed}).validated()
-    h = s.output_interval_s
+    h = s.communication_step(Case(axis, fill).parameters(s))
     col = AXES.index(axis)
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
     f = np.asarray(frequencies, dtype=float)

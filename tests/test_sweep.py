@@ -54,6 +54,28 @@ def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
     assert not (tmp_path / "cases").exists(), "a refused sweep must not start"
 
 
+@pytest.mark.parametrize("preset", [QUICK, PAPER], ids=["quick", "paper"])
+def test_communication_step_is_whole_dem_steps(preset):
+    """With particles a case's communication step is the longest whole number of the FMU's own
+    DEM steps within output_interval_s, and the coupled step then runs exactly that many at the
+    DEM's own step; at zero fill it is output_interval_s."""
+    import math
+
+    from harness.presets import fmu_design
+    from harness.sweep import Case
+    from mgsp_core.particles.bed import bed_from_design
+
+    s = preset.validated()
+    assert s.communication_step(Case("z", 0.0).parameters(s)) == s.output_interval_s
+    params = Case("z", 0.25).parameters(s)
+    h = s.communication_step(params)
+    dt = bed_from_design(fmu_design(params)).dt  # the step the FMU's DEM takes
+    n = math.ceil(h / dt - 1e-9)  # the coupled step's count (CoupledSimulator._advance)
+    assert n >= 1 and h == pytest.approx(n * dt, rel=1e-12)
+    assert h <= s.output_interval_s < h + dt
+    assert math.ceil(s.output_interval_s / dt - 1e-9) == n + 1, "output_interval_s itself takes a shorter DEM step"
+
+
 def test_cli_rejects_unknown_preset(capsys):
     with pytest.raises(SystemExit):
         main(["sweep", "--preset", "fast"])

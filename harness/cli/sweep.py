@@ -77,7 +77,8 @@ def add_settings_arguments(p) -> None:
     p.add_argument("--duration", type=float, dest="sweep_duration_s", help="sweep duration [s]")
     p.add_argument("--tail", type=float, dest="tail_s", help="ring-down tail [s]")
     p.add_argument("--output-interval", type=float, dest="output_interval_s",
-                   help="communication step = output interval [s]")
+                   help="longest communication step = output interval [s] (with particles: the longest "
+                        "whole number of DEM steps within it)")
     p.add_argument("--estimator", choices=ESTIMATORS,
                    help="FRF estimator of a swept sine (default tfestimate = Welch H1, MATLAB defaults; "
                         "full-record = one rectangular segment)")
