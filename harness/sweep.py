@@ -192,7 +192,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         "max_kinetic_energy_j": float(np.max(m.outputs["particle_kinetic_energy"])),
         "max_overlap_ratio": float(np.max(m.outputs["particle_overlap_max"])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
-        "communication_step_s": np.nan if m.exact else settings.communication_step(case.parameters(settings)),
+        "communication_step_s": m.communication_step_s,
         "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact, **m.per_step,
     }
 
@@ -230,6 +230,8 @@ class _Measured:
         The stepped sine's ``step_*`` results (empty for a swept sine).
     exact : bool
         Computed from the linear model rather than simulated (:func:`is_exact`).
+    communication_step_s : float
+        The step the FMU ran at [s] (:meth:`SweepSettings.communication_step`; nan where exact).
     envelope : dict of str -> float
         ``max_stroke_m``, ``max_flexure_rotation_rad``, ``max_payload_rotation_rad``.
     """
@@ -244,6 +246,7 @@ class _Measured:
     nfft: int = 0
     per_step: dict = field(default_factory=dict)
     exact: bool = False
+    communication_step_s: float = np.nan
 
 
 def _recorded_envelope(outputs: dict) -> dict:
@@ -285,7 +288,8 @@ def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured
     est = transmissibility(ex.displacement[:n], y, h, settings=s.frf_settings(n))
     band = (est.frequency >= s.f_start) & (est.frequency <= s.f_end)
     return _Measured(est.frequency[band], est.H[:, band], est.coherence[:, band], outputs,
-                     float(rec.time[n - 1]), _recorded_envelope(outputs), est.settings.nperseg, est.settings.nfft)
+                     float(rec.time[n - 1]), _recorded_envelope(outputs), est.settings.nperseg, est.settings.nfft,
+                     communication_step_s=h)
 
 
 def _base_amplitude(case: Case, s: SweepSettings) -> tuple:
@@ -338,7 +342,7 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
                      per_step={
         "step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
         "step_settled": steps.settled, "step_dwell_s": steps.dwell_s,
-        "step_lines_hz": steps.lines_hz.T})
+        "step_lines_hz": steps.lines_hz.T}, communication_step_s=h)
 
 
 def _run_linear(case: Case, s: SweepSettings) -> _Measured:
