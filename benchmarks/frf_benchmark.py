@@ -71,17 +71,17 @@ def run_direct(settings, case: Case) -> dict:
     """One stepped-sine case on the simulator; timings, counts and the per-step estimates."""
     a = case.input
     axis = AXES.index(a)
-    h = settings.communication_step(case.parameters(settings))
+    parameters = case.parameters(settings)
     t0 = time.perf_counter()
     sim = CoupledSimulator(fmu_design(case.parameters(settings)))
     t_init = time.perf_counter() - t0
     bed = sim.bed
     counts = np.diff(bed.arrays.cell_start) if bed is not None else np.zeros(0, dtype=int)
-    n_sub = max(1, int(np.ceil(h / sim._dt_dem - 1e-9))) if bed is not None else 1
-    tally = {"steps": 0, "awake_particle_steps": 0.0, "sim_s": 0.0}
+    tally = {"steps": 0, "awake_particle_steps": 0.0, "sim_s": 0.0, "substeps": 0, "simulated_s": 0.0}
     base = np.zeros((3, 6))
 
-    def advance(u):
+    def advance(u, h):
+        n_sub = max(1, int(np.ceil(h / sim._dt_dem - 1e-9))) if bed is not None else 1
         m = u.shape[1]
         y = np.empty((6, m))
         t_a = time.perf_counter()
@@ -92,21 +92,24 @@ def run_direct(settings, case: Case) -> dict:
                 tally["awake_particle_steps"] += n_sub * float(counts[bed.arrays.sleep == 0].sum())
         tally["sim_s"] += time.perf_counter() - t_a
         tally["steps"] += m
+        tally["substeps"] += m * n_sub
+        tally["simulated_s"] += m * h
         return y
 
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[a]]
     t1 = time.perf_counter()
-    rec = measure_stepped(advance, np.zeros(6), settings.run_order(), h, settings.amplitude(a),
+    rec = measure_stepped(advance, np.zeros(6), settings.run_order(),
+                          lambda f: settings.communication_step(parameters, f), settings.amplitude(a),
                           settings.dwell_rule(), judged)
     t_run = time.perf_counter() - t1
-    measured = float(np.sum(np.diff(rec.measure_slices, axis=1))) * h
-    simulated = rec.excitation.time.size * h
-    t_sub = structure_substep_s(sim, n_sub, h)
+    measured = float(np.sum(np.diff(rec.measure_slices, axis=1)[:, 0] * rec.interval_s))
+    h = float(rec.interval_s.min())
+    t_sub = structure_substep_s(sim, max(1, int(np.ceil(h / sim._dt_dem - 1e-9))) if bed is not None else 1, h)
     return {"init_s": t_init, "run_s": t_run, "step_calls_s": tally["sim_s"], "communication_step_s": h,
-            "comm_steps": tally["steps"], "simulated_s": simulated, "measured_s": measured,
-            "particles": int(counts.sum()), "dem_substeps": tally["steps"] * n_sub,
+            "comm_steps": tally["steps"], "simulated_s": tally["simulated_s"], "measured_s": measured,
+            "particles": int(counts.sum()), "dem_substeps": tally["substeps"],
             "awake_particle_steps": tally["awake_particle_steps"],
-            "structure_s": t_sub * tally["steps"] * n_sub, "dwell_s": rec.dwell_s.tolist(),
+            "structure_s": t_sub * tally["substeps"], "dwell_s": rec.dwell_s.tolist(),
             "settled": rec.settled.tolist()}
 
 
@@ -117,12 +120,11 @@ def fmu_exchange_per_step(settings, case: Case, n: int = 4000) -> float:
     master = FmuMaster(ensure_fmu())
     a = case.input
     params = {**case.parameters(settings), "fill_fraction": 0.0}
-    advance, _ = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], ["payload_z"],
-                                settings.output_interval_s, params)
-    u = np.zeros((3, n))
-    advance(u[:, :100])
+    advance, _ = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], ["payload_z"], params)
+    u, h = np.zeros((3, n)), settings.output_interval_s
+    advance(u[:, :100], h)
     t0 = time.perf_counter()
-    advance(u)
+    advance(u, h)
     return (time.perf_counter() - t0) / n
 
 
@@ -167,7 +169,7 @@ def main(argv=None) -> int:
     ps = r["particles"] * r["dem_substeps"]
     print(f"case: fill {100 * a.fill:g} %, input {a.input}, {len(settings.frequencies_hz)} steps "
           f"{min(settings.frequencies_hz):g}-{max(settings.frequencies_hz):g} Hz, "
-          f"{r['particles']} particles, communication step {r['communication_step_s']:.4g} s")
+          f"{r['particles']} particles, shortest communication step {r['communication_step_s']:.4g} s")
     print(f"wall time (simulator, {a.repeats} runs): median {wall['median']:.1f} s "
           f"(min {wall['min']:.1f}, max {wall['max']:.1f})")
     print(f"simulated {r['simulated_s']:.2f} s ({r['comm_steps']} communication steps, "

@@ -7,7 +7,7 @@ One case of the paper preset (its dwell rule; the listed steps; overrides as ``m
 --set``) run by :func:`harness.sweep.run_sweep` into a fresh temporary directory, so nothing
 is resumed; with ``--step-runs N`` its steps run as N independent runs on the workers at once
 (:attr:`harness.presets.SweepSettings.step_runs`). Prints the wall time, the simulated time
-and the direct peak, one line. Time it from outside, several runs against the other setting
+and the direct peak on one line, the direct |H| of every step on the next. Time it from outside, several runs against the other setting
 (the machine is shared); nothing here is a test.
 """
 
@@ -49,6 +49,7 @@ def main(argv=None) -> int:
     print(f"{a.input}/{a.input} fill {a.fill:g}, {len(s.frequencies_hz)} steps in {a.step_runs} run(s) on "
           f"{a.jobs} worker(s): wall {wall:.1f} s, simulated {r['simulated_s']:.2f} s, peak {h.max():.4g} at "
           f"{r['frequency'][int(np.argmax(h))]:g} Hz")
+    print("steps: " + ", ".join(f"{f:g} Hz {v:.5g}" for f, v in zip(r["frequency"], h)))
     return 0
 
 

@@ -305,7 +305,8 @@ def smoothstep(s):
 
 
 class ContinuousSine:
-    """A phase-continuous sine produced block by block on the sample grid ``k dt``.
+    """A phase-continuous sine produced block by block on a sample grid, ``k dt`` unless
+    :meth:`resample` changes the interval.
 
     The frequency either dwells (:meth:`dwell`) or moves to a new value along
     :func:`smoothstep` (:meth:`glide`); the phase never jumps, and the displacement
@@ -341,6 +342,17 @@ class ContinuousSine:
         self.time = 0.0  # exact start time of the next block [s]
         self.phase = 0.0  # phase at self.time [rad]
         self.n_samples = 0  # grid samples produced so far
+        self._origin = (0.0, 0)  # (time [s], index) of the grid's origin: sample k at t0 + (k - k0) dt
+
+    def resample(self, dt):
+        """Sample every `dt` [s] (> 0, the current frequency below ``1 / (2 dt)``) from the next
+        sample on, which keeps its time; unchanged if `dt` is the current interval."""
+        check_positive("dt", dt)
+        check_below_nyquist("frequency", self.frequency, dt)
+        if dt != self.dt:
+            t0, k0 = self._origin
+            self._origin = (t0 + self.dt * (self.n_samples - k0), self.n_samples)
+            self.dt = dt
 
     def dwell(self, duration):
         """The next `duration` [s] at the current frequency (:class:`Excitation`)."""
@@ -353,8 +365,9 @@ class ContinuousSine:
         check_below_nyquist("frequency", frequency, self.dt)
         check_positive("duration", duration)
         end = self.time + duration
-        n_end = max(int(np.ceil(end / self.dt - 1e-9)), self.n_samples)
-        t = self.dt * np.arange(self.n_samples, n_end)
+        t0, k0 = self._origin
+        n_end = max(k0 + int(np.ceil((end - t0) / self.dt - 1e-9)), self.n_samples)
+        t = t0 + self.dt * (np.arange(self.n_samples, n_end) - k0)
         f_a, jump = self.frequency, frequency - self.frequency
         step, integral, dstep, d2step = smoothstep((t - self.time) / duration)
         f = f_a + jump * step

@@ -4,7 +4,8 @@
   content of ``mgsp_core`` and ``fmu_src``; a stale FMU is rebuilt).
 * :class:`FmuMaster` -- one FMU instance reused for many runs: the FMU is extracted once,
   its model description read once, the instance created once and ``reset`` between runs;
-  every run passes an explicit ``output_interval`` (the communication step).
+  every run passes an explicit ``output_interval`` (the communication step), every stepped
+  advance its step size.
 * :func:`base_motion_input` -- the structured input array fmpy interpolates: the base
   displacement, velocity and acceleration of one axis from an
   :class:`harness.excitation.Excitation`.
@@ -96,6 +97,12 @@ def base_motion_input(axis: str, excitation) -> np.ndarray:
     return sig
 
 
+def _check_interval(h, name="output_interval") -> None:
+    """Raise ValueError unless the communication step `h` [s] is a finite number > 0."""
+    if not (h > 0 and np.isfinite(h)):
+        raise ValueError(f"{name} must be a finite number > 0 s, got {h!r}")
+
+
 @dataclass(frozen=True)
 class RunRecord:
     """Time records of one run.
@@ -175,7 +182,8 @@ class FmuMaster:
 
         from fmpy import simulate_fmu
 
-        start = self._start_values(outputs, parameters, output_interval)
+        _check_interval(output_interval)
+        start = self._start_values(outputs, parameters)
         t_stop = float(input_signal["time"][-1]) if stop_time is None else float(stop_time)
         t0 = _time.perf_counter()
         instance = self._fresh_instance()
@@ -187,8 +195,7 @@ class FmuMaster:
         wall = _time.perf_counter() - t0
         return RunRecord(np.array(res["time"]), {n: np.array(res[n]) for n in outputs}, wall)
 
-    def stepper(self, inputs: list[str], outputs: list[str], output_interval: float,
-                parameters: dict | None = None):
+    def stepper(self, inputs: list[str], outputs: list[str], parameters: dict | None = None):
         """Initialise a run and return a function that advances it sample by sample.
 
         For a master that decides the input as it goes (:func:`harness.stepped.measure_stepped`).
@@ -201,21 +208,21 @@ class FmuMaster:
             FMU input names, in the order of the rows of `u` below.
         outputs : list of str
             FMU output names, in the order of the rows returned.
-        output_interval : float
-            Communication step [s].
         parameters : dict, optional
             FMU parameter start values.
 
         Returns
         -------
         advance : callable
-            ``advance(u) -> y``: `u` (n_in, m) the input values at the next m communication
-            points t_k (set before each ``doStep(t_k, h)``), `y` (n_out, m) the outputs at
-            t_{k+1}.
+            ``advance(u, h) -> y``: `u` (n_in, m) the input values at the next m communication
+            points t_k (set before each ``doStep(t_k, h)``), `h` the communication step [s]
+            (finite, > 0; it may change from call to call), `y` (n_out, m) the outputs at
+            t_{k+1} = t_k + h. The communication points are kept as ``t0 + (k - k0) h`` from
+            the last change of `h`, so a run at one `h` steps at exactly ``k h``.
         initial_output : ndarray, shape (n_out,)
             The outputs at t = 0.
         """
-        start = self._start_values(list(inputs) + list(outputs), parameters, output_interval)
+        start = self._start_values(list(inputs) + list(outputs), parameters)
         fmu = self._fresh_instance()
         fmu.setupExperiment(startTime=0.0)
         self._set_start_values(fmu, start)
@@ -225,34 +232,37 @@ class FmuMaster:
         fmu.setReal(in_vr, [0.0] * len(in_vr))
         fmu.exitInitializationMode()
         self.runs += 1
-        step = 0
+        step, grid = 0, [0.0, 0, None]  # steps done; (t0, k0, h) of the current step size
 
-        def advance(u):
+        def advance(u, h):
             nonlocal step
+            if h != grid[2]:
+                _check_interval(h, "h")
+                if grid[2] is not None:
+                    grid[:2] = grid[0] + (step - grid[1]) * grid[2], step
+                grid[2] = h
             u = np.asarray(u, dtype=float)
             y = np.empty((len(out_vr), u.shape[1]))
             for j in range(u.shape[1]):
                 fmu.setReal(in_vr, u[:, j].tolist())
-                fmu.doStep(currentCommunicationPoint=step * output_interval,
-                           communicationStepSize=output_interval)
+                fmu.doStep(currentCommunicationPoint=grid[0] + (step - grid[1]) * h,
+                           communicationStepSize=h)
                 step += 1
                 y[:, j] = fmu.getReal(out_vr)
             return y
 
         return advance, np.array(fmu.getReal(out_vr), dtype=float)
 
-    def _start_values(self, names, parameters, output_interval) -> dict:
+    def _start_values(self, names, parameters) -> dict:
         """Parameter start values typed as the FMU declares them, after checking that every
-        name is a variable, every parameter a parameter (all of this FMU's are Real, Integer or
-        String, :data:`_TYPES`) and the communication step valid."""
+        name is a variable and every parameter a parameter (all of this FMU's are Real, Integer
+        or String, :data:`_TYPES`)."""
         unknown = [n for n in list(names) + list(parameters or {}) if n not in self.variables]
         if unknown:
             raise ValueError(f"not variables of the FMU: {unknown}")
         not_parameters = [n for n in parameters or {} if self.variables[n].causality != "parameter"]
         if not_parameters:
             raise ValueError(f"not parameters of the FMU: {not_parameters}")
-        if not (output_interval > 0 and np.isfinite(output_interval)):
-            raise ValueError(f"output_interval must be a finite number > 0 s, got {output_interval!r}")
         return {k: _TYPES[self.variables[k].type][0](v) for k, v in (parameters or {}).items()}
 
     def _set_start_values(self, fmu, start: dict) -> None:

@@ -64,6 +64,16 @@ PEAK_BOUND = 0.05
 EXACT_RESOLUTION_HZ = 1e-3
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
+#: f h of a stepped sine's step at f where `output_interval_s` is shorter than it needs
+#: (:meth:`SweepSettings.communication_step`): at zero fill the coupled simulator's direct |H|
+#: at f h = 2e-3 lies within 2.5e-4 of a 2 us step's at 10-60 Hz, 9e-4 at 100 Hz and 1.5e-2
+#: at 300 Hz, on X, Z, thetaX and thetaZ; the error grows as (f h)^2 and, relative to |H|,
+#: where |H| is small (docs/studies/step-size.md)
+STEP_FH = 2e-3
+#: longest communication step of a stepped sine [s]: the FMU's default (and the longest
+#: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
+#: judged once per communication step
+MAX_STEP_S = 1e-4
 
 
 @dataclass(frozen=True)
@@ -133,8 +143,9 @@ class SweepSettings:
     ramp_s : float
         C2 taper at each end of the sweep [s].
     output_interval_s : float
-        Longest communication step = output interval [s]; ``f_end < 1 / (2
-        output_interval_s)``. A case with particles runs at :meth:`communication_step`.
+        Communication step = output interval [s] of a swept sine, ``f_end < 1 / (2
+        output_interval_s)``, and of a stepped sine's steps at and above ``STEP_FH /
+        output_interval_s`` (longer below them); a case runs at :meth:`communication_step`.
     amplitude_m, amplitude_rad : float
         Base displacement amplitude of a translational [m] and a rotational [rad] input
         (without `levels`).
@@ -389,15 +400,22 @@ class SweepSettings:
         if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:
             d["step_line"] = "largest"  # the dwell rule fits each step's ringing lines (harness.stepped)
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
+        if d["excitation"] == "stepped":
+            d["step_fh"] = [STEP_FH, MAX_STEP_S]  # and per step (communication_step(frequency=...))
         return d
 
-    def communication_step(self, parameters: dict) -> float:
-        """The communication step [s] of a case with these FMU parameter values:
-        `output_interval_s`, or with particles the longest whole number of the FMU's DEM steps
-        within it. The coupled step cuts a communication step into the fewest equal DEM steps
-        no longer than the DEM's own, so 2e-5 s would take 7 of 2.86 us where the DEM asks for
-        3.24 us (13 % more DEM steps); 6 of 3.24 us take 1.95e-5 s."""
+    def communication_step(self, parameters: dict, frequency: float | None = None) -> float:
+        """The communication step [s] of a case with these FMU parameter values, for a step of
+        a stepped sine at `frequency` [Hz] (None: a swept sine): `output_interval_s`, for a step
+        the longer ``STEP_FH / frequency`` up to :data:`MAX_STEP_S`; with particles the
+        longest whole number of the FMU's DEM steps within it. The coupled step cuts a
+        communication step into the fewest equal DEM steps no longer than the DEM's own, so
+        2e-5 s would take 7 of 2.86 us where the DEM asks for 3.24 us (13 % more DEM steps);
+        6 of 3.24 us take 1.95e-5 s. The paper preset's 30 Hz step runs at 20 DEM steps,
+        6.5e-5 s, its 300 Hz step at 2, 6.5e-6 s."""
         h = self.output_interval_s
+        if frequency is not None:
+            h = max(h, min(STEP_FH / frequency, MAX_STEP_S))
         if parameters.get("fill_fraction", 0.0) <= 0.0:
             return h
         dt = auto_dem_time_step(parameters)
@@ -515,11 +533,15 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
-#: damper (its peaks fall as the sweep slows).
+#: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
+#: from 6.7e-6 s at 300 Hz to 1e-4 s at 20 Hz and below (:meth:`SweepSettings.communication_step`):
+#: until 2026-12-22 every step ran at 2e-5 s, f h = 6e-3 at 300 Hz, where the base motion's
+#: extrapolation puts |H| 6.5-15 % off at zero fill (docs/studies/step-size.md).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
-                      transition_s=0.05, output_interval_s=2e-5, amplitude_m=PRESET_AMPLITUDE_M,
-                      amplitude_rad=PRESET_AMPLITUDE_RAD, parameters={"representative_cells": 14})
+                      transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],
+                      amplitude_m=PRESET_AMPLITUDE_M, amplitude_rad=PRESET_AMPLITUDE_RAD,
+                      parameters={"representative_cells": 14})
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

@@ -90,7 +90,7 @@ def assemble(results: dict, settings: SweepSettings):
                  "max_overlap_ratio")}
     within = np.ones(shape_case, dtype=bool)
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
-                (("step_uncertainty", "step_drift", "step_dwell_s") if stepped else ())}
+                (("step_uncertainty", "step_drift", "step_dwell_s", "step_communication_step_s") if stepped else ())}
     if stepped:  # the lines fitted beside each step's fundamental (harness.stepped)
         lines = np.full(shape_case + [np.shape(first["step_lines_hz"])[0], freq.size], np.nan)
     settled = np.zeros(shape_case + [freq.size], dtype=bool)
@@ -146,6 +146,9 @@ def assemble(results: dict, settings: SweepSettings):
                          "cases' steps when peaks are refined; H is nan elsewhere)"})
         ds["step_dwell_s"] = (dims_step, per_step["step_dwell_s"], {
             "long_name": "time spent at the step frequency", "units": "s"})
+        ds["step_communication_step_s"] = (dims_step, per_step["step_communication_step_s"], {
+            "long_name": "communication step of the step's settle dwell and windows (SweepSettings."
+                         "communication_step; nan where exact)", "units": "s"})
         ds["step_lines_hz"] = (dims_case + ["line", "frequency"], lines, {
             "long_name": "frequencies of the lines (modes ringing on after the glide) fitted beside the step's "
                          "fundamental; nan where none was (harness.stepped)", "units": "Hz"})

@@ -52,11 +52,14 @@ refinement budget is spent. The refinement steps are run as soon as a peak is br
 so the frequency glides back only across the peak. :func:`refined_frequencies` applies the same rule to a response known at
 any frequency (the linear model). Steps are returned in ascending frequency.
 
-The system is any callable ``advance(u) -> y``: `u` (3, m) are the base displacement,
-velocity and acceleration at the next m samples ``t_k`` and `y` (n_out, m) the outputs
-at ``t_{k+1}``, as a co-simulation master steps an FMU
-(:meth:`harness.master.FmuMaster.stepper`); tests pass a linear model. Pure compute,
-no I/O; the same system and settings give the same record, bit for bit.
+The system is any callable ``advance(u, h) -> y``: `u` (3, m) are the base displacement,
+velocity and acceleration at the next m samples ``t_k``, ``t_{k+1} = t_k + h``, and `y`
+(n_out, m) the outputs at ``t_{k+1}``, as a co-simulation master steps an FMU
+(:meth:`harness.master.FmuMaster.stepper`); tests pass a linear model. The sample interval
+may differ from step to step (`dt` a function of the step frequency): a step's glide runs at
+the interval of its higher end, its settle dwell and windows at its own, so each step is
+sampled uniformly from its start. Pure compute, no I/O; the same system and settings give
+the same record, bit for bit.
 """
 
 from __future__ import annotations
@@ -180,6 +183,8 @@ class SteppedRecord:
         The step met the tolerance (all True with a tolerance of 0).
     dwell_s : ndarray, shape (n_steps,)
         Time spent at each step frequency, settle included [s].
+    interval_s : ndarray, shape (n_steps,)
+        Sample interval of each step's settle dwell and windows [s].
     lines_hz : ndarray, shape (n_steps, RINGING_LINES)
         The lines fitted with each step's fundamental [Hz] (module text), nan-padded (all nan
         with a tolerance of 0); pass them to :func:`harness.frf.stepped_sine_frf`.
@@ -194,6 +199,7 @@ class SteppedRecord:
     drift: np.ndarray
     settled: np.ndarray
     dwell_s: np.ndarray
+    interval_s: np.ndarray
     lines_hz: np.ndarray
 
 
@@ -288,15 +294,16 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     Parameters
     ----------
     advance : callable
-        ``advance(u) -> y`` with `u` (3, m) base displacement, velocity, acceleration
-        [m, m/s, m/s^2 or rad, rad/s, rad/s^2] at the next m samples and `y` (n_out, m) the
-        outputs one sample later.
+        ``advance(u, h) -> y`` with `u` (3, m) base displacement, velocity, acceleration
+        [m, m/s, m/s^2 or rad, rad/s, rad/s^2] at the next m samples, `h` [s] their interval,
+        and `y` (n_out, m) the outputs one sample later.
     initial_output : array_like, shape (n_out,)
         Outputs at t = 0.
     frequencies : array_like, shape (n_steps,)
         Step frequencies [Hz], each > 0 and below ``1 / (2 dt)``, run in this order.
-    dt : float
-        Sample interval = communication step [s].
+    dt : float or callable(float) -> float
+        Sample interval = communication step [s], or the interval of a step at a frequency
+        [Hz] (module text).
     amplitude : float
         Base displacement [m or rad] (or acceleration, see `amplitude_kind`) amplitude.
     rule : DwellRule
@@ -323,9 +330,9 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     # samples of the blocks run up to part j
     outputs, played, ends = [np.asarray(initial_output, dtype=float)[:, None]], [], [0]
 
-    def run(block):
+    def run(block, h):
         outputs.append(np.asarray(advance(np.vstack([block.displacement, block.velocity,
-                                                     block.acceleration])), dtype=float))
+                                                     block.acceleration]), h), dtype=float))
         played.append(block)
         ends.append(ends[-1] + block.time.size)
 
@@ -333,13 +340,13 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     # estimate depends only on its samples and the lines, so it is reused while they stay
     kept = [None, None, []]
 
-    def windows_h(step_start, bounds, f, fit_lines):
+    def windows_h(step_start, bounds, f, fit_lines, step_dt):
         # the step's samples from its first block on (a step starts at a block's start)
         j = ends.index(step_start)
         t = np.concatenate([b.time for b in played[j:]])
         x = np.concatenate([b.displacement for b in played[j:]])
         y = np.hstack([outputs[j][judged, -1:]] + [o[judged] for o in outputs[j + 1:]])[:, :t.size]
-        window_s = (bounds[1] - bounds[0]) * dt
+        window_s = (bounds[1] - bounds[0]) * step_dt
         lines = ringing_lines(t, y, f, LINE_SEPARATION_CYCLES / window_s, 1.0 / window_s, RINGING_LINES) \
             if fit_lines else np.full(RINGING_LINES, np.nan)
         if kept[0] != step_start or not np.array_equal(kept[1], lines, equal_nan=True):
@@ -453,14 +460,15 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     ----------
     frequencies, dt, amplitude, amplitude_kind, rule
         As in :func:`measure_stepped` (checked here).
-    run : callable(Excitation), optional
-        Called with every block in order: the system moves through it.
-    windows_h : callable(int, list of int, float, bool) -> (ndarray, ndarray), optional
-        ``windows_h(step_start, bounds, f, fit_lines)``: the judged transmissibilities
+    run : callable(Excitation, float), optional
+        Called with every block in order and its sample interval [s]: the system moves
+        through it.
+    windows_h : callable(int, list of int, float, bool, float) -> (ndarray, ndarray), optional
+        ``windows_h(step_start, bounds, f, fit_lines, h)``: the judged transmissibilities
         (n_windows, n_judged) of the step that began at sample `step_start`, in its windows
-        ``[bounds[i], bounds[i + 1])`` at `f` [Hz], and the lines fitted with them [Hz]
-        (RINGING_LINES, nan-padded; all nan without `fit_lines`); needed with a tolerance > 0
-        or a refinement.
+        ``[bounds[i], bounds[i + 1])`` at `f` [Hz] sampled every `h` [s], and the lines fitted
+        with them [Hz] (RINGING_LINES, nan-padded; all nan without `fit_lines`); needed with a
+        tolerance > 0 or a refinement.
     progress : callable(int, int, float), optional
         As in :func:`measure_stepped`.
     refine : PeakRefinement, optional
@@ -476,18 +484,22 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         The record's blocks in order.
     steps : dict
         ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``,
-        ``lines_hz`` as in :class:`SteppedRecord`, in run order.
+        ``interval_s``, ``lines_hz`` as in :class:`SteppedRecord`, in run order.
     """
-    given = _checked(frequencies, dt, rule)
+    if not callable(dt):
+        check_positive("dt", dt)
+    interval = dt if callable(dt) else (lambda f: dt)
+    given = _checked(frequencies, interval, rule)
     settle_given, measure_given = list(rule.settle_cycles), list(rule.measure_cycles)
-    sine = ContinuousSine(given[0], dt, amplitude, amplitude_kind, rule.ramp_cycles / given[0])
+    sine = ContinuousSine(given[0], interval(given[0]), amplitude, amplitude_kind, rule.ramp_cycles / given[0])
     blocks, run_f, measured = [], [], []
-    steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s", "lines_hz")}
+    steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s",
+                             "interval_s", "lines_hz")}
 
     def play(block):
         blocks.append(block)
         if run is not None:
-            run(block)
+            run(block, sine.dt)
         return block
 
     if progress is not None:
@@ -499,7 +511,9 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
             settle, measure = (int(cycles(t, f, refine.least_cycles)) for t in (refine.settle_s,
                                                                                   refine.measure_s))
         if k:
+            sine.resample(_checked_interval(interval, max(f, sine.frequency)))
             play(sine.glide(f, rule.transition_s))
+        sine.resample(_checked_interval(interval, f))
         t_step, step_start = sine.time, sine.n_samples
         if settle:
             play(sine.dwell(settle / f))
@@ -514,13 +528,14 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         steps["windows"].append(len(starts))
         steps["measure_slices"].append((starts[first], sine.n_samples))
         steps["dwell_s"].append(sine.time - t_step)
+        steps["interval_s"].append(sine.dt)
         if progress is not None:
             progress(k + 1, max(given.size, k + 1), sine.time)
     return np.array(run_f), blocks, {
         "measure_slices": np.array(steps["measure_slices"], dtype=int).reshape(-1, 2),
         "windows": np.array(steps["windows"], dtype=int), "uncertainty": np.array(steps["uncertainty"]),
         "drift": np.array(steps["drift"]), "settled": np.array(steps["settled"], dtype=bool),
-        "dwell_s": np.array(steps["dwell_s"]), "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
+        "dwell_s": np.array(steps["dwell_s"]), "interval_s": np.array(steps["interval_s"]), "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
 
 
 def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, play, windows_h):
@@ -551,25 +566,32 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
         play(sine.dwell(window_s))
         if rule.tolerance == 0:
             estimate = None if windows_h is None else windows_h(step_start, [starts[0], sine.n_samples], f,
-                                                                False)[0][0]
+                                                                False, sine.dt)[0][0]
             return starts, 0, estimate, np.nan, np.nan, True, np.full(RINGING_LINES, np.nan)
-        h, lines = windows_h(step_start, starts + [sine.n_samples], f, True)
+        h, lines = windows_h(step_start, starts + [sine.n_samples], f, True, sine.dt)
         first, uncertainty, drift = window_statistics(h)
         done = len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance
         if done or (len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12)):
             return starts, first, h[first:].mean(axis=0), uncertainty, drift, done, lines
 
 
-def _checked(frequencies, dt, rule: DwellRule) -> np.ndarray:
-    """The step frequencies as a float array, after checking them and `rule` (raises
+def _checked_interval(interval, f) -> float:
+    """`interval` (callable, see :func:`_run_schedule`) at `f` [Hz], checked > 0 [s]."""
+    dt = interval(f)
+    check_positive(f"dt at {f:g} Hz", dt)
+    return dt
+
+
+def _checked(frequencies, interval, rule: DwellRule) -> np.ndarray:
+    """The step frequencies as a float array, after checking them, their sample intervals
+    (`interval` of a frequency [Hz] -> [s]) and `rule` (raises
     :class:`~mgsp_core.validation.InputError` naming the field)."""
     frequencies = np.atleast_1d(np.asarray(frequencies, dtype=float))
-    check_positive("dt", dt)
     if frequencies.ndim != 1 or frequencies.size == 0:
         fail("frequencies", frequencies.tolist(), "give one frequency per step (1-D, at least one)")
     for k, f in enumerate(frequencies.tolist()):
         check_positive(f"frequencies[{k}]", f)
-        check_below_nyquist(f"frequencies[{k}]", f, dt)
+        check_below_nyquist(f"frequencies[{k}]", f, _checked_interval(interval, f))
     for name, low in (("settle_cycles", 0), ("measure_cycles", 1)):
         cycles = getattr(rule, name)
         if np.shape(cycles) != frequencies.shape:

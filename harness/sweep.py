@@ -163,9 +163,10 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         [-] (nan for a stepped sine); ``dissipated_energy_j``,
         ``max_kinetic_energy_j`` [J]; ``max_overlap_ratio``, the largest contact overlap over
         the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``communication_step_s``
-        [s] (:meth:`SweepSettings.communication_step`; nan where exact); ``host`` pid;
-        stepped only, per step (n_f,): ``step_uncertainty`` and ``step_drift`` [-] (see
-        :mod:`harness.stepped`), ``step_settled`` (bool), ``step_dwell_s`` [s]; per step
+        [s] (:meth:`SweepSettings.communication_step`, a stepped sine's shortest; nan where
+        exact); ``host`` pid; stepped only, per step (n_f,): ``step_uncertainty`` and
+        ``step_drift`` [-] (see :mod:`harness.stepped`), ``step_settled`` (bool),
+        ``step_dwell_s`` [s], ``step_communication_step_s`` [s] (nan where exact); per step
         (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
         the fundamental, nan-padded; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
         a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
@@ -209,6 +210,7 @@ def merge_runs(parts: list) -> dict:
         out[k] = float(sum(p[k] for p in parts))
     for k in ("max_kinetic_energy_j", "max_overlap_ratio", *ENVELOPE[:-1]):
         out[k] = float(max(p[k] for p in parts))
+    out["communication_step_s"] = float(min(p["communication_step_s"] for p in parts))
     out["within_envelope"] = all(bool(p["within_envelope"]) for p in parts)
     return out
 
@@ -231,7 +233,8 @@ class _Measured:
     exact : bool
         Computed from the linear model rather than simulated (:func:`is_exact`).
     communication_step_s : float
-        The step the FMU ran at [s] (:meth:`SweepSettings.communication_step`; nan where exact).
+        The step the FMU ran at [s] (:meth:`SweepSettings.communication_step`; a stepped
+        sine's shortest; nan where exact).
     envelope : dict of str -> float
         ``max_stroke_m``, ``max_flexure_rotation_rad``, ``max_payload_rotation_rad``.
     """
@@ -326,11 +329,11 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     from harness.stepped import measure_stepped
 
     a = case.input
-    h = s.communication_step(case.parameters(s))
-    advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, h, case.parameters(s))
+    parameters = case.parameters(s)
+    advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, parameters)
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     amplitude, kind = _base_amplitude(case, s)
-    steps = measure_stepped(advance, y0, s.run_order(), h, amplitude,
+    steps = measure_stepped(advance, y0, s.run_order(), lambda f: s.communication_step(parameters, f), amplitude,
                             s.dwell_rule(), judged, amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation
@@ -342,7 +345,8 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
                      per_step={
         "step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
         "step_settled": steps.settled, "step_dwell_s": steps.dwell_s,
-        "step_lines_hz": steps.lines_hz.T}, communication_step_s=h)
+        "step_communication_step_s": steps.interval_s,
+        "step_lines_hz": steps.lines_hz.T}, communication_step_s=float(steps.interval_s.min()))
 
 
 def _run_linear(case: Case, s: SweepSettings) -> _Measured:
@@ -377,7 +381,7 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                       "particle_overlap_max": zero}, 0.0, envelope,
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
                                "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n),
-                               "step_lines_hz": np.full((RINGING_LINES, n), np.nan)},
+                               "step_communication_step_s": np.full(n, np.nan), "step_lines_hz": np.full((RINGING_LINES, n), np.nan)},
                      exact=True)
 
 

@@ -29,7 +29,8 @@ ZETAS = (0.05, 0.02, 1.0 / 600.0)
 
 
 def z_advance(rm, h):
-    """``advance(u) -> y`` of the model's Z/Z path, output one sample after the input."""
+    """``advance(u, h) -> y`` of the model's Z/Z path discretised at `h` [s] (the one interval
+    it is run at), output one sample after the input."""
     ss = displacement_system(rm)
     a, b, c, d, _ = signal.cont2discrete((np.asarray(ss.A), np.asarray(ss.B)[:, [2]],
                                           np.asarray(ss.C)[[2], :], np.asarray(ss.D)[[2]][:, [2]]),
@@ -37,7 +38,7 @@ def z_advance(rm, h):
     state = np.zeros(a.shape[0])
     b, c, d = b[:, 0], c[0], d[0, 0]
 
-    def advance(u):
+    def advance(u, _h):
         nonlocal state
         y = np.empty(u.shape[1])
         for k, x in enumerate(u[0]):

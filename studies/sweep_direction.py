@@ -41,18 +41,20 @@ def path(args, frequencies):
     fill, axis, cells, seed = args
     s = dataclasses.replace(PAPER, fills=(fill,), inputs=(axis,),
                             parameters={"representative_cells": cells, "seed": seed}).validated()
-    h = s.communication_step(Case(axis, fill).parameters(s))
+    parameters = Case(axis, fill).parameters(s)
     col = AXES.index(axis)
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
     f = np.asarray(frequencies, dtype=float)
     rule = s.dwell_rule(f)
     sim = CoupledSimulator(fmu_design(Case(axis, fill).parameters(s)))
-    rec = measure_stepped(lambda u: sim.drive_axis(h, col, u), np.zeros(6), f, h, s.amplitude(axis), rule, judged)
+    rec = measure_stepped(lambda u, h: sim.drive_axis(h, col, u), np.zeros(6), f,
+                          lambda g: s.communication_step(parameters, g), s.amplitude(axis), rule, judged)
     t, x, y = rec.excitation.time, rec.excitation.displacement, rec.outputs[col]
     est = stepped_sine_frf(t, x, y, rec.step_frequency, rec.measure_slices, rec.lines_hz)
     order = np.argsort(rec.measure_slices[:, 0], kind="stable")  # run order
     # the time at the last frequency: from the start of its first step (its settle included)
     first = order[list(rec.step_frequency[order]).index(f[-1])]
+    h = rec.interval_s[first]  # every step at f[-1] has this interval
     start = rec.measure_slices[first, 1] - int(round(rec.dwell_s[first] / h))
     n = int(round(rule.measure_cycles[-1] / f[-1] / h))
     starts = np.arange(start, t.size - n + 1, n)

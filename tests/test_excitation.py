@@ -192,6 +192,43 @@ def test_smoothstep_closed_form():
     assert integral[-1] == pytest.approx(0.5, abs=1e-15), "mean of S over [0, 1] is 1/2"
 
 
+def test_resampling_keeps_the_signal_and_moves_only_the_grid():
+    """After `resample` the samples lie every new dt from the next sample of the old grid,
+    and every sample holds the signal of one unresampled sine at its time (the phase and
+    the glide do not depend on the grid); the same dt leaves the grid bitwise as it was."""
+    dt, amp = 1e-4, 1e-3
+    same = ex.ContinuousSine(10.0, dt, amp, ramp_s=0.05)
+    first = same.dwell(0.0123)
+    same.resample(dt)
+    plain = ex.ContinuousSine(10.0, dt, amp, ramp_s=0.05)
+    plain.dwell(0.0123)
+    np.testing.assert_array_equal(same.dwell(0.2).time, plain.dwell(0.2).time)
+    sine = ex.ContinuousSine(10.0, dt, amp, ramp_s=0.05)
+    blocks = [sine.dwell(0.0123)]
+    sine.resample(3e-4)
+    blocks += [sine.glide(40.0, 0.05)]
+    sine.resample(5e-5)
+    blocks += [sine.dwell(0.1)]
+    record = ex.concatenate(blocks)
+    steps = [np.diff(b.time) for b in blocks]
+    assert_close(steps[1], 3e-4, atol=1e-15, quantity="sample interval after resample(3e-4)")
+    assert_close(steps[2], 5e-5, atol=1e-15, quantity="sample interval after resample(5e-5)")
+    assert blocks[1].time[0] == first.time[-1] + dt, "the next sample keeps its time on the old grid"
+    # the reference: the same schedule on a 1e-5 s grid, which holds every resampled time
+    ref = ex.ContinuousSine(10.0, 1e-5, amp, ramp_s=0.05)
+    fine = ex.concatenate([ref.dwell(0.0123), ref.glide(40.0, 0.05), ref.dwell(0.1)])
+    k = np.rint(record.time / 1e-5).astype(int)
+    assert_close(record.time, fine.time[k], atol=1e-15, quantity="sample times on the reference grid")
+    for name, scale in (("displacement", amp), ("velocity", amp * 2 * np.pi * 40),
+                        ("acceleration", amp * (2 * np.pi * 40) ** 2), ("frequency", 40.0)):
+        assert_close(getattr(record, name), getattr(fine, name)[k], atol=1e-11 * scale,
+                     quantity=f"{name} of the resampled sine")
+    with pytest.raises(InputError, match=r"^dt = 0\.0: must be > 0$"):
+        sine.resample(0.0)
+    with pytest.raises(InputError, match=r"^frequency = 40\.0: must be below the Nyquist frequency"):
+        sine.resample(0.02)
+
+
 def test_continuous_sine_blocks_join_without_seams():
     """Two blocks equal one block of the same total length, and a glide's phase advance is
     2 pi T (f_a + f_b) / 2, the integral of its frequency."""

@@ -35,13 +35,14 @@ def sdof_system(zeta=ZETA):
 
 
 def advancer(system, noise=0.0, seed=0):
-    """``advance(u) -> y`` of a discrete system as a co-simulation slave: the output at
-    t_{k+1} is the system's output at sample k (a one-sample delay), plus optional white noise."""
+    """``advance(u, h) -> y`` of a discrete system (of one sample interval, `h` unused) as a
+    co-simulation slave: the output at t_{k+1} is the system's output at sample k (a
+    one-sample delay), plus optional white noise."""
     a, b, c, d = system
     state = np.zeros(a.shape[0])
     rng = np.random.default_rng(seed)
 
-    def advance(u):
+    def advance(u, _h):
         nonlocal state
         y = np.empty((1, u.shape[1]))
         for k, x in enumerate(u[0]):
@@ -52,10 +53,11 @@ def advancer(system, noise=0.0, seed=0):
     return advance
 
 
-def exact_response(system, f):
-    """z^-1 H_d(z) at z = exp(j 2 pi f DT): the delayed discrete FRF."""
+def exact_response(system, f, dt=DT):
+    """z^-1 H_d(z) at z = exp(j 2 pi f dt): the delayed discrete FRF of `system` (sampled
+    every `dt` [s])."""
     a, b, c, d = system
-    z = np.exp(2j * np.pi * np.asarray(f) * DT)
+    z = np.exp(2j * np.pi * np.asarray(f) * dt)
     h = np.array([(c @ np.linalg.solve(zk * np.eye(a.shape[0]) - a, b) + d)[0, 0] for zk in z])
     return h / z
 
@@ -184,6 +186,50 @@ def test_a_downward_run_reaches_the_same_steady_state_on_a_linear_system():
     assert np.argmin(rec.measure_slices[:, 0]) == STEPS.size - 1, "the highest step is run first"
     up, _ = run(rule(0.005))
     assert not np.array_equal(rec.windows, up.windows), "the other path dwells otherwise"
+
+
+def test_a_sample_interval_per_step_gives_each_step_its_own_steady_state():
+    """`dt` as a function of the step frequency (2e-4 s below 30 Hz, 1e-4 s from it on) on a
+    system discretised at each interval it is called with (zero-order hold: its state is the
+    continuous one at every sample, so a change of interval continues the same motion): each
+    step is sampled at its own interval from its start, its glide at that of its higher end,
+    and settles within the tolerance of its own interval's exact response."""
+    w = 2 * np.pi * F_N
+    continuous = (np.array([[0.0, 1.0], [-w**2, -2 * ZETA * w]]), np.array([[0.0], [1.0]]),
+                  np.array([[w**2, 2 * ZETA * w]]), np.zeros((1, 1)))
+    systems, calls, state = {}, [], np.zeros(2)
+
+    def advance(u, h):
+        nonlocal state
+        a, b, c, d = systems.setdefault(h, signal.cont2discrete(continuous, h, method="zoh")[:4])
+        calls.append((u.shape[1], h))
+        y = np.empty((1, u.shape[1]))
+        for k, x in enumerate(u[0]):
+            y[0, k] = (c @ state)[0] + d[0, 0] * x
+            state = a @ state + b[:, 0] * x
+        return y
+
+    def interval(f):
+        return 2e-4 if f < 30.0 else 1e-4
+
+    rec = measure_stepped(advance, [0.0], STEPS, interval, 1e-4, rule(0.005), [0])
+    expected = np.array([interval(f) for f in rec.step_frequency])
+    np.testing.assert_array_equal(rec.interval_s, expected)
+    t = rec.excitation.time
+    for (start, stop), h in zip(rec.measure_slices, expected):
+        assert_close(np.diff(t[start:stop]), h, atol=1e-12, quantity="sample interval in a step")
+    assert {h for _, h in calls} == {1e-4, 2e-4}
+    assert sum(m for m, _ in calls) == t.size, "every sample advanced once, at its block's interval"
+    # the glide from 29 to 30 Hz runs at 1e-4 s: the samples before the 30 Hz step's own are
+    # 1e-4 s apart back to the end of the 29 Hz step's windows
+    k29, k30 = (list(rec.step_frequency).index(f) for f in (29.0, 30.0))
+    glide = t[rec.measure_slices[k29, 1]:rec.measure_slices[k30, 0]]
+    assert_close(np.diff(glide), 1e-4, atol=1e-12, quantity="glide into 30 Hz and its settle dwell")
+    est = stepped_sine_frf(t, rec.excitation.displacement, rec.outputs, rec.step_frequency,
+                           rec.measure_slices, rec.lines_hz)
+    exact = np.array([exact_response(systems[h], [f], h)[0] for f, h in zip(rec.step_frequency, expected)])
+    err = est.H[0] / exact - 1.0
+    assert rec.settled.all() and np.abs(err).max() < 0.01, f"relative error of H per step: {np.round(err, 4)}"
 
 
 def test_noise_is_averaged_and_reported():

@@ -35,8 +35,8 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
     (["--set", "bogus=1"], "unknown setting 'bogus'"),
     (["--grid", "fill_fraction=0.1,0.2"], "sweep fill fractions with 'fills'"),
     (["--set", "representative_cells=2.5"], "representative_cells = 2.5: must be int"),
-    (["--preset", "paper", "--frequencies", "10,30000"],
-     "step frequency = 30000.0: must be below the Nyquist frequency 25000 Hz"),
+    (["--preset", "paper", "--frequencies", "10,80000"],
+     "step frequency = 80000.0: must be below the Nyquist frequency 75000 Hz"),
     (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be > 0"),
     (["--step-runs", "2"], "step_runs = 2: must be 1 for a swept sine"),
     (["--preset", "paper", "--frequencies", "10,20", "--step-runs", "3"],
@@ -74,6 +74,32 @@ def test_communication_step_is_whole_dem_steps(preset):
     assert n >= 1 and h == pytest.approx(n * dt, rel=1e-12)
     assert h <= s.output_interval_s < h + dt
     assert math.ceil(s.output_interval_s / dt - 1e-9) == n + 1, "output_interval_s itself takes a shorter DEM step"
+
+
+def test_a_stepped_case_lengthens_its_communication_step_below_the_top_steps():
+    """A step at f runs at the longer of output_interval_s and STEP_FH / f, at most MAX_STEP_S,
+    in whole DEM steps with particles: the paper preset's steps from 100 Hz up keep the
+    case's step, the lower ones take longer ones with f h within STEP_FH."""
+    import math
+
+    from harness.presets import MAX_STEP_S, STEP_FH, fmu_design
+    from harness.sweep import Case
+    from mgsp_core.particles.bed import bed_from_design
+
+    s = PAPER.validated()
+    bare = Case("z", 0.0).parameters(s)
+    for f, h in ((300.0, 2e-5), (100.0, 2e-5), (30.0, STEP_FH / 30.0), (10.0, MAX_STEP_S)):
+        assert s.communication_step(bare, f) == pytest.approx(h, rel=1e-15), f
+    params = Case("z", 0.93).parameters(s)
+    dt = bed_from_design(fmu_design(params)).dt
+    top = s.communication_step(params)
+    for f in s.frequencies_hz:
+        h = s.communication_step(params, f)
+        n = math.ceil(h / dt - 1e-9)
+        assert h == pytest.approx(n * dt, rel=1e-12), "whole DEM steps"
+        assert h >= top and (f * h <= STEP_FH * (1 + 1e-12) or h == top) and h <= MAX_STEP_S
+        assert h + dt > min(max(s.output_interval_s, STEP_FH / f), MAX_STEP_S), "the longest within"
+    assert s.communication_step(params, 30.0) == pytest.approx(20 * dt, rel=1e-12)
 
 
 def test_cli_rejects_unknown_preset(capsys):
@@ -311,7 +337,7 @@ def test_stepping_master_equals_fmpy_simulate(cache):
     outputs = ["payload_z", "payload_x", "base_fz"]
     params = {"fill_fraction": 0.0, "structural_damping_ratio": 0.02}
     with FmuMaster(ensure_fmu(cache)) as m:
-        advance, y0 = m.stepper(["base_z", "base_vz", "base_az"], outputs, h, params)
+        advance, y0 = m.stepper(["base_z", "base_vz", "base_az"], outputs, params)
         rule = DwellRule(np.array([4, 6]), np.array([3, 5]), 0.03, 2)
         rec = measure_stepped(advance, y0, freqs, h, amp, rule, [0])
         open_loop = stepped_sine(freqs, h, amp, rule)

@@ -77,8 +77,9 @@ def add_settings_arguments(p) -> None:
     p.add_argument("--duration", type=float, dest="sweep_duration_s", help="sweep duration [s]")
     p.add_argument("--tail", type=float, dest="tail_s", help="ring-down tail [s]")
     p.add_argument("--output-interval", type=float, dest="output_interval_s",
-                   help="longest communication step = output interval [s] (with particles: the longest "
-                        "whole number of DEM steps within it)")
+                   help="communication step = output interval [s] of a swept sine, and of a stepped sine's "
+                        "top steps (a step at f runs at the longer 2e-3 / f, at most 1e-4 s); with particles "
+                        "the longest whole number of DEM steps within it")
     p.add_argument("--estimator", choices=ESTIMATORS,
                    help="FRF estimator of a swept sine (default tfestimate = Welch H1, MATLAB defaults; "
                         "full-record = one rectangular segment)")
