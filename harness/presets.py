@@ -341,8 +341,8 @@ class SweepSettings:
             ", run downward (highest first)" if self.direction == "down" else "")
         return (f"stepped sine, {steps} {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
                 f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
-                f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step "
-                f"{self.output_interval_s:g} s")
+                f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step per step "
+                f"f h = {STEP_FH:g} within {self.output_interval_s:.3g}-{MAX_STEP_S:g} s (whole DEM steps with particles)")
 
     def amplitude(self, axis: str) -> float:
         """Base displacement amplitude for an input axis without levels [m or rad]."""

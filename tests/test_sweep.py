@@ -12,7 +12,7 @@ import pytest
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
-from harness.presets import PAPER, QUICK, SweepSettings, apply_overrides, load_toml, parse_assignment
+from harness.presets import PAPER, QUICK, STEP_FH, SweepSettings, apply_overrides, load_toml, parse_assignment
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.sweep import cases, run_sweep
 from mgsp_core.interface import AXES
@@ -78,17 +78,18 @@ def test_communication_step_is_whole_dem_steps(preset):
 
 def test_a_stepped_case_lengthens_its_communication_step_below_the_top_steps():
     """A step at f runs at the longer of output_interval_s and STEP_FH / f, at most MAX_STEP_S,
-    in whole DEM steps with particles: the paper preset's steps from 100 Hz up keep the
-    case's step, the lower ones take longer ones with f h within STEP_FH."""
+    in the longest whole number of DEM steps within it with particles: at the paper preset's
+    steps f h stays within STEP_FH (30 Hz: 20 DEM steps)."""
     import math
 
-    from harness.presets import MAX_STEP_S, STEP_FH, fmu_design
+    from harness.presets import MAX_STEP_S, fmu_design
     from harness.sweep import Case
     from mgsp_core.particles.bed import bed_from_design
 
     s = PAPER.validated()
     bare = Case("z", 0.0).parameters(s)
-    for f, h in ((300.0, 2e-5), (100.0, 2e-5), (30.0, STEP_FH / 30.0), (10.0, MAX_STEP_S)):
+    assert s.output_interval_s == STEP_FH / 300.0
+    for f, h in ((300.0, STEP_FH / 300.0), (100.0, STEP_FH / 100.0), (30.0, STEP_FH / 30.0), (10.0, MAX_STEP_S)):
         assert s.communication_step(bare, f) == pytest.approx(h, rel=1e-15), f
     params = Case("z", 0.93).parameters(s)
     dt = bed_from_design(fmu_design(params)).dt
@@ -115,7 +116,8 @@ def test_presets_are_valid_and_paper_grid():
         assert v.inputs == ("x", "z", "rx", "rz")
         lo, hi = v.band_hz
         assert 5.0 <= lo < 30.0 < hi <= 300.0, "the band holds the suspension modes"
-        assert hi * v.output_interval_s <= 6e-3, "communication step too coarse for 0.5 %"
+        # f h = 6e-3 puts |H| 0.2 % off at 60 Hz, 6.5-15 % at 300 Hz (docs/studies/step-size.md)
+        assert hi * v.output_interval_s <= (6e-3 if v.excitation == "swept" else STEP_FH * (1 + 1e-12))
         assert len(cases(v)) == 20
     assert QUICK.digest() != PAPER.digest()
     assert PAPER.band_hz == (5.0, 300.0), "the paper's band"
