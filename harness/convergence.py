@@ -36,6 +36,8 @@ __all__ = ["VARIANTS", "check_variants", "convergence_table", "run_convergence",
 VARIANTS = {
     "cells_x2": "representative cells doubled",
     "dem_dt_half": "DEM time step halved",
+    "step_half": "communication step halved (output_interval_s; stepped: and step_fh; with particles "
+                 "the longest whole number of DEM steps within it)",
     "modulus_half": "particle Young's modulus halved",
     "modulus_x2": "particle Young's modulus doubled",
     "modulus_x10": "particle Young's modulus raised a decade",
@@ -64,6 +66,10 @@ def variant_settings(base: SweepSettings) -> dict:
     out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * particles.representative_cells})
     out["dem_dt_half"] = apply_overrides(base, {"dem_time_step": 0.5 * auto_dem_time_step(base.parameters)})
     # an explicitly set DEM step is kept; an automatic one follows the modulus
+    step = {"output_interval_s": 0.5 * base.output_interval_s}
+    if base.excitation == "stepped":
+        step["step_fh"] = 0.5 * base.step_fh
+    out["step_half"] = apply_overrides(base, step)
     out["modulus_half"] = apply_overrides(base, {"particle_youngs_modulus": 0.5 * modulus})
     out["modulus_x2"] = apply_overrides(base, {"particle_youngs_modulus": 2.0 * modulus})
     out["modulus_x10"] = apply_overrides(base, {"particle_youngs_modulus": 10.0 * modulus})

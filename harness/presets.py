@@ -64,8 +64,8 @@ PEAK_BOUND = 0.05
 EXACT_RESOLUTION_HZ = 1e-3
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
-#: f h of a stepped sine's step at f where `output_interval_s` is shorter than it needs
-#: (:meth:`SweepSettings.communication_step`): at zero fill the coupled simulator's direct |H|
+#: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
+#: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): at zero fill the coupled simulator's direct |H|
 #: at f h = 2e-3 lies within 2.5e-4 of a 2 us step's at 10-60 Hz, 9e-4 at 100 Hz and 1.5e-2
 #: at 300 Hz, on X, Z, thetaX and thetaZ; the error grows as (f h)^2 and, relative to |H|,
 #: where |H| is small (docs/studies/step-size.md)
@@ -144,8 +144,11 @@ class SweepSettings:
         C2 taper at each end of the sweep [s].
     output_interval_s : float
         Communication step = output interval [s] of a swept sine, ``f_end < 1 / (2
-        output_interval_s)``, and of a stepped sine's steps at and above ``STEP_FH /
+        output_interval_s)``, and of a stepped sine's steps at and above ``step_fh /
         output_interval_s`` (longer below them); a case runs at :meth:`communication_step`.
+    step_fh : float
+        Stepped: f h of the communication step h of a step at f where `output_interval_s`
+        is shorter than that [-], > 0 (default :data:`STEP_FH`).
     amplitude_m, amplitude_rad : float
         Base displacement amplitude of a translational [m] and a rotational [rad] input
         (without `levels`).
@@ -196,6 +199,7 @@ class SweepSettings:
     transition_s: float = 0.05
     step_runs: int = 1
     output_interval_s: float = 2e-5
+    step_fh: float = STEP_FH
     amplitude_m: float = 1e-5
     amplitude_rad: float = 1e-4
     levels: tuple = ()
@@ -342,7 +346,7 @@ class SweepSettings:
         return (f"stepped sine, {steps} {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
                 f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
                 f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step per step "
-                f"f h = {STEP_FH:g} within {self.output_interval_s:.3g}-{MAX_STEP_S:g} s (whole DEM steps with particles)")
+                f"f h = {self.step_fh:g} within {self.output_interval_s:.3g}-{MAX_STEP_S:g} s (whole DEM steps with particles)")
 
     def amplitude(self, axis: str) -> float:
         """Base displacement amplitude for an input axis without levels [m or rad]."""
@@ -401,13 +405,15 @@ class SweepSettings:
             d["step_line"] = "largest"  # the dwell rule fits each step's ringing lines (harness.stepped)
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         if d["excitation"] == "stepped":
-            d["step_fh"] = [STEP_FH, MAX_STEP_S]  # and per step (communication_step(frequency=...))
+            d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
+        else:
+            d.pop("step_fh")  # a swept sine runs at one step
         return d
 
     def communication_step(self, parameters: dict, frequency: float | None = None) -> float:
         """The communication step [s] of a case with these FMU parameter values, for a step of
         a stepped sine at `frequency` [Hz] (None: a swept sine): `output_interval_s`, for a step
-        the longer ``STEP_FH / frequency`` up to :data:`MAX_STEP_S`; with particles the
+        the longer ``step_fh / frequency`` up to :data:`MAX_STEP_S`; with particles the
         longest whole number of the FMU's DEM steps within it. The coupled step cuts a
         communication step into the fewest equal DEM steps no longer than the DEM's own, so
         2e-5 s would take 7 of 2.86 us where the DEM asks for 3.24 us (13 % more DEM steps);
@@ -415,7 +421,7 @@ class SweepSettings:
         6.5e-5 s, its 300 Hz step at 2, 6.5e-6 s."""
         h = self.output_interval_s
         if frequency is not None:
-            h = max(h, min(STEP_FH / frequency, MAX_STEP_S))
+            h = max(h, min(self.step_fh / frequency, MAX_STEP_S))
         if parameters.get("fill_fraction", 0.0) <= 0.0:
             return h
         dt = auto_dem_time_step(parameters)
@@ -439,7 +445,7 @@ class SweepSettings:
 #: the scalar settings' checks (the rest, which relate settings, are in SweepSettings.validated)
 _FIELD_CHECKS = {
     **dict.fromkeys(("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
-                     "amplitude_rad", "settle_s", "measure_s", "max_dwell_s", "transition_s"),
+                     "amplitude_rad", "settle_s", "measure_s", "max_dwell_s", "transition_s", "step_fh"),
                     check_positive),
     **dict.fromkeys(("tail_s", "ramp_s", "peak_resolution_hz"), check_non_negative),
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),

@@ -34,6 +34,8 @@ def test_each_variant_changes_one_setting(base):
     expected = {
         "cells_x2": {"parameters": {**base.parameters, "representative_cells": 2 * cells}},
         "dem_dt_half": {"parameters": {**base.parameters, "dem_time_step": 0.5 * dt}},
+        "step_half": {"output_interval_s": 0.5 * base.output_interval_s,
+                      **({"step_fh": 0.5 * base.step_fh} if base.excitation == "stepped" else {})},
         "modulus_half": {"parameters": {**base.parameters, "particle_youngs_modulus": 0.5 * modulus}},
         "modulus_x2": {"parameters": {**base.parameters, "particle_youngs_modulus": 2 * modulus}},
         "modulus_x10": {"parameters": {**base.parameters, "particle_youngs_modulus": 10 * modulus}},

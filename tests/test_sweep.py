@@ -38,6 +38,7 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
     (["--preset", "paper", "--frequencies", "10,80000"],
      "step frequency = 80000.0: must be below the Nyquist frequency 75000 Hz"),
     (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be > 0"),
+    (["--preset", "paper", "--set", "step_fh=-1e-3"], "step_fh = -0.001: must be > 0"),
     (["--step-runs", "2"], "step_runs = 2: must be 1 for a swept sine"),
     (["--preset", "paper", "--frequencies", "10,20", "--step-runs", "3"],
      "step_runs = 3: must be at most the number of steps, 2"),
