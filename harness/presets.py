@@ -148,7 +148,8 @@ class SweepSettings:
         output_interval_s`` (longer below them); a case runs at :meth:`communication_step`.
     step_fh : float
         Stepped: f h of the communication step h of a step at f where `output_interval_s`
-        is shorter than that [-], > 0 (default :data:`STEP_FH`).
+        is shorter than that [-], in (0, 0.5) (below the Nyquist frequency; default
+        :data:`STEP_FH`).
     amplitude_m, amplitude_rad : float
         Base displacement amplitude of a translational [m] and a rotational [rad] input
         (without `levels`).
@@ -445,10 +446,11 @@ class SweepSettings:
 #: the scalar settings' checks (the rest, which relate settings, are in SweepSettings.validated)
 _FIELD_CHECKS = {
     **dict.fromkeys(("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
-                     "amplitude_rad", "settle_s", "measure_s", "max_dwell_s", "transition_s", "step_fh"),
+                     "amplitude_rad", "settle_s", "measure_s", "max_dwell_s", "transition_s"),
                     check_positive),
     **dict.fromkeys(("tail_s", "ramp_s", "peak_resolution_hz"), check_non_negative),
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
+    "step_fh": lambda name, v: check_range(name, v, 0.0, 0.5, lo_open=True, hi_open=True),  # below Nyquist
     "n_segments": lambda name, v: check_integer(name, v, 1),
     "step_runs": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),
