@@ -65,10 +65,10 @@ EXACT_RESOLUTION_HZ = 1e-3
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 #: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
-#: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): at zero fill the coupled simulator's direct |H|
-#: at f h = 2e-3 lies within 2.5e-4 of a 2 us step's at 10-60 Hz, 9e-4 at 100 Hz and 1.5e-2
-#: at 300 Hz, on X, Z, thetaX and thetaZ; the error grows as (f h)^2 and, relative to |H|,
-#: where |H| is small (docs/studies/step-size.md)
+#: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): at zero fill
+#: the coupled simulator's direct |H| at f h = 2e-3 lies within 2.5e-4 of a 2 us step's at
+#: 10-60 Hz, 9e-4 at 100 Hz and 1.5e-2 at 300 Hz, on X, Z, thetaX and thetaZ; the error grows
+#: as (f h)^2 and, relative to |H|, where |H| is small (docs/studies/step-size.md)
 STEP_FH = 2e-3
 #: longest communication step of a stepped sine [s]: the FMU's default (and the longest
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
@@ -347,7 +347,8 @@ class SweepSettings:
         return (f"stepped sine, {steps} {self.band_hz[0]:g}-{self.band_hz[1]:g} Hz, "
                 f"phase-continuous ({self.transition_s:g} s glides), each settled >= {self.settle_s:g} s and "
                 f"{dwell} (>= {STEP_MIN_CYCLES} cycles each), {amp}, communication step per step "
-                f"f h = {self.step_fh:g} within {self.output_interval_s:.3g}-{MAX_STEP_S:g} s (whole DEM steps with particles)")
+                f"f h = {self.step_fh:g} within {self.output_interval_s:.3g}-{MAX_STEP_S:g} s (whole DEM "
+                f"steps with particles)")
 
     def amplitude(self, axis: str) -> float:
         """Base displacement amplitude for an input axis without levels [m or rad]."""

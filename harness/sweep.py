@@ -333,8 +333,8 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, parameters)
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     amplitude, kind = _base_amplitude(case, s)
-    steps = measure_stepped(advance, y0, s.run_order(), lambda f: s.communication_step(parameters, f), amplitude,
-                            s.dwell_rule(), judged, amplitude_kind=kind, progress=progress,
+    steps = measure_stepped(advance, y0, s.run_order(), lambda f: s.communication_step(parameters, f),
+                            amplitude, s.dwell_rule(), judged, amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation
     outputs = dict(zip(RECORDED, steps.outputs))
