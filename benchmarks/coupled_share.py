@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     sim = CoupledSimulator(fmu_design({"fill_fraction": a.fill} | (
         {} if a.cells is None else {"representative_cells": a.cells})))
-    n_sub = max(1, int(np.ceil(H / sim._dt_dem - 1e-9)))
+    n_sub = sim.substeps(H)
     sine = ContinuousSine(F, H, AMPLITUDE, ramp_s=RAMP).dwell((a.repeats + 1) * a.steps * H)
     z = np.vstack([sine.displacement, sine.velocity, sine.acceleration])
     base = np.zeros((3, 6))

@@ -81,7 +81,7 @@ def run_direct(settings, case: Case) -> dict:
     base = np.zeros((3, 6))
 
     def advance(u, h):
-        n_sub = max(1, int(np.ceil(h / sim._dt_dem - 1e-9))) if bed is not None else 1
+        n_sub = sim.substeps(h)
         m = u.shape[1]
         y = np.empty((6, m))
         t_a = time.perf_counter()
@@ -104,7 +104,7 @@ def run_direct(settings, case: Case) -> dict:
     t_run = time.perf_counter() - t1
     measured = float(np.sum(np.diff(rec.measure_slices, axis=1)[:, 0] * rec.interval_s))
     h = float(rec.interval_s.min())
-    t_sub = structure_substep_s(sim, max(1, int(np.ceil(h / sim._dt_dem - 1e-9))) if bed is not None else 1, h)
+    t_sub = structure_substep_s(sim, sim.substeps(h), h)
     return {"init_s": t_init, "run_s": t_run, "step_calls_s": tally["sim_s"], "communication_step_s": h,
             "comm_steps": tally["steps"], "simulated_s": tally["simulated_s"], "measured_s": measured,
             "particles": int(counts.sum()), "dem_substeps": tally["substeps"],

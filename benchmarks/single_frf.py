@@ -7,8 +7,9 @@ One case of the paper preset (its dwell rule; the listed steps; overrides as ``m
 --set``) run by :func:`harness.sweep.run_sweep` into a fresh temporary directory, so nothing
 is resumed; with ``--step-runs N`` its steps run as N independent runs on the workers at once
 (:attr:`harness.presets.SweepSettings.step_runs`). Prints the wall time, the simulated time
-and the direct peak on one line, the direct |H| of every step on the next. Time it from outside, several runs against the other setting
-(the machine is shared); nothing here is a test.
+and the direct peak on one line, the direct |H| of every step on the next. Time it from
+outside, several runs against the other setting (the machine is shared); nothing here is a
+test.
 """
 
 from __future__ import annotations

@@ -72,7 +72,7 @@ def test_communication_step_is_whole_dem_steps(preset):
     params = Case("z", 0.25).parameters(s)
     h = s.communication_step(params)
     dt = bed_from_design(fmu_design(params)).dt  # the step the FMU's DEM takes
-    n = math.ceil(h / dt - 1e-9)  # the coupled step's count (CoupledSimulator._advance)
+    n = math.ceil(h / dt - 1e-9)  # the coupled step's count (CoupledSimulator.substeps)
     assert n >= 1 and h == pytest.approx(n * dt, rel=1e-12)
     assert h <= s.output_interval_s < h + dt
     assert math.ceil(s.output_interval_s / dt - 1e-9) == n + 1, "output_interval_s itself takes a shorter DEM step"

@@ -193,13 +193,18 @@ class CoupledSimulator:
         return d
 
     # ------------------------------------------------------------------ stepping
+    def substeps(self, h: float) -> int:
+        """Equal sub-steps of a communication step of h [s]: the fewest no longer than the DEM
+        step with particles, than MAX_STRUCTURAL_STEP_S without."""
+        longest = self._dt_dem if self.bed is not None else MAX_STRUCTURAL_STEP_S
+        return max(1, math.ceil(h / longest - 1e-9))
+
     def _advance(self, h: float, inp: np.ndarray) -> None:
+        n_sub = self.substeps(h)
         if self.bed is not None:
-            n_sub = max(1, math.ceil(h / self._dt_dem - 1e-9))
             self.bed.prm[dk.P_DT] = h / n_sub
             bed, geom, prm = self.bed.arrays, self.bed.geom, self.bed.prm
         else:
-            n_sub = max(1, math.ceil(h / MAX_STRUCTURAL_STEP_S - 1e-9))
             bed = geom = prm = None
         disc, disc_half = self._disc(h / n_sub)
         if self.threads is not None:
