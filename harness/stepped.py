@@ -36,6 +36,15 @@ A :class:`DwellRule` says how many windows a step measures:
   that lies closer to the step frequency: it cannot be told apart from the fundamental in a
   window (at a resonant step, none is fitted).
 
+  Such a line keeps a step from settling where a lightly damped mode lies just beside it
+  (the structure's 99.3 Hz mode beside the 100 Hz step). So a step that has not settled after
+  the least four windows, and beside which one of the previous step's lines lies too close to
+  be fitted, measures from then on in windows of m of its own, m the fewest that put that
+  line `SEPARATING_MARGIN` times `LINE_SEPARATION_CYCLES` cycles per window away (the windows
+  so far merged into the first of them), if four of them fit in the longest dwell; the line
+  is then found and fitted like any other. A step that settles in its least four windows
+  is measured as without this.
+
 Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
 of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
 
@@ -212,6 +221,10 @@ LINE_SEPARATION_CYCLES = 0.5
 #: most lines fitted beside a step's fundamental: on the linear model the glides leave two
 #: modes ringing in Z/Z, the suspension's and a higher one (docs/studies/stepped-dwell-linear.md)
 RINGING_LINES = 2
+#: how much further than LINE_SEPARATION_CYCLES the longer windows of a step beside a known
+#: line put it (module text): the line's frequency found in the step's own record may lie
+#: closer than the previous step's estimate
+SEPARATING_MARGIN = 1.25
 
 
 def cycles(seconds, frequency, least):
@@ -336,8 +349,9 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         played.append(block)
         ends.append(ends[-1] + block.time.size)
 
-    # the step whose window estimates are kept: (step start, lines, estimates); a window's
-    # estimate depends only on its samples and the lines, so it is reused while they stay
+    # the windows whose estimates are kept: ((step start, end of its first window), lines,
+    # estimates); a window's estimate depends only on its samples and the lines, so it is
+    # reused while they stay
     kept = [None, None, []]
 
     def windows_h(step_start, bounds, f, fit_lines, step_dt):
@@ -349,8 +363,8 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
         window_s = (bounds[1] - bounds[0]) * step_dt
         lines = ringing_lines(t, y, f, LINE_SEPARATION_CYCLES / window_s, 1.0 / window_s, RINGING_LINES) \
             if fit_lines else np.full(RINGING_LINES, np.nan)
-        if kept[0] != step_start or not np.array_equal(kept[1], lines, equal_nan=True):
-            kept[:] = step_start, lines, []
+        if kept[0] != (step_start, bounds[1]) or not np.array_equal(kept[1], lines, equal_nan=True):
+            kept[:] = (step_start, bounds[1]), lines, []
         h = kept[2]
         for a, b in zip(bounds[len(h):-1], bounds[len(h) + 1:]):
             w = slice(a - step_start, b - step_start)
@@ -518,8 +532,9 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         if settle:
             play(sine.dwell(settle / f))
         needs_h = refine is not None or rule.tolerance > 0
-        starts, first, estimate, *statistics = _measure_windows(sine, f, measure / f, t_step, step_start, rule,
-                                                                play, windows_h if needs_h else None)
+        starts, first, estimate, *statistics = _measure_windows(
+            sine, f, measure / f, t_step, step_start, rule, play, windows_h if needs_h else None,
+            steps["lines_hz"][-1] if steps["lines_hz"] else ())
         run_f.append(f)
         if refine is not None:
             measured.append((f, float(abs(estimate[row]))))
@@ -538,13 +553,16 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         "dwell_s": np.array(steps["dwell_s"]), "interval_s": np.array(steps["interval_s"]), "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
 
 
-def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, play, windows_h):
+def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, play, windows_h, known_lines=()):
     """Measure windows of `window_s` [s] at `f` [Hz] back to back until `rule` ends the step
     that began at `t_step` [s] and sample `step_start`: after one window with a tolerance of 0,
     else when the step is settled or the next window would pass the longest dwell (at least
     MIN_WINDOWS windows). `windows_h` (see :func:`_run_schedule`) is needed with a tolerance
     > 0, which fits the step's lines (module text); with a tolerance of 0 it gives the one
-    window's estimate, without lines, if given.
+    window's estimate, without lines, if given. A step not settled after MIN_WINDOWS windows
+    whose `known_lines` [Hz] (the previous step's) hold one too close to `f` to be told apart
+    in a window measures from then on in windows long enough to separate it, the windows so
+    far merged into them (module text).
 
     Returns
     -------
@@ -560,10 +578,9 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
     lines_hz : ndarray, shape (RINGING_LINES,)
         The lines fitted [Hz], nan-padded.
     """
-    starts = []
+    starts, t_first = [sine.n_samples], sine.time
+    play(sine.dwell(window_s))
     while True:
-        starts.append(sine.n_samples)
-        play(sine.dwell(window_s))
         if rule.tolerance == 0:
             estimate = None if windows_h is None else windows_h(step_start, [starts[0], sine.n_samples], f,
                                                                 False, sine.dt)[0][0]
@@ -571,8 +588,28 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
         h, lines = windows_h(step_start, starts + [sine.n_samples], f, True, sine.dt)
         first, uncertainty, drift = window_statistics(h)
         done = len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance
+        if not done and len(h) == MIN_WINDOWS:
+            m = _separating_windows(f, window_s, known_lines)
+            if m > 1 and t_first - t_step + MIN_WINDOWS * m * window_s <= rule.max_dwell_s:
+                starts, window_s = starts[::m], m * window_s
+                rest = t_first + len(starts) * window_s - sine.time  # of the last long window
+                if rest > 1e-9 * window_s:
+                    play(sine.dwell(rest))
+                continue
         if done or (len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12)):
             return starts, first, h[first:].mean(axis=0), uncertainty, drift, done, lines
+        starts.append(sine.n_samples)
+        play(sine.dwell(window_s))
+
+
+def _separating_windows(f, window_s, lines):
+    """The fewest windows of `window_s` [s] in one, >= 1, in which each of `lines` [Hz] lies
+    SEPARATING_MARGIN times LINE_SEPARATION_CYCLES cycles per window from `f` [Hz]."""
+    gaps = np.abs(np.asarray(lines, dtype=float) - f)
+    gaps = gaps[np.isfinite(gaps) & (gaps > 0)]
+    if not gaps.size:
+        return 1
+    return max(1, int(np.ceil(SEPARATING_MARGIN * LINE_SEPARATION_CYCLES / (gaps.min() * window_s) - 1e-9)))
 
 
 def _checked_interval(interval, f) -> float:

@@ -261,6 +261,29 @@ def test_off_resonance_steps_fit_the_ringing_mode_and_end_at_the_least_dwell():
         "the resonant step dwells until its transient has decayed"
 
 
+def test_a_step_beside_a_known_line_measures_in_windows_that_separate_it(monkeypatch):
+    """zeta = 1/600, steps run 45, 60, 33 Hz: at 33 Hz the 30 Hz mode (found ringing at 60 Hz)
+    is 3 Hz away, closer than half a cycle per 0.12 s window, so it cannot be fitted there and
+    the step does not settle in its longest dwell. After the least four windows the step
+    measures in windows long enough to fit the line (the four merged into them): it settles
+    in under 30 % of the longest dwell, within 0.1 % of the exact steady state. Without
+    the longer windows it runs to the longest dwell, unsettled, 1 % off."""
+    steps = np.array([45.0, 60.0, 33.0])
+    rec, err = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
+    at = rec.step_frequency == 33.0
+    assert_close(rec.lines_hz[at, 0], F_N, atol=0.1, quantity="fitted line [Hz]")
+    window = np.diff(rec.measure_slices[at][0])[0] / (rec.windows[at][0] - rec.windows[at][0] // 2) * DT
+    assert window >= 1.25 * 0.5 / 3.0 - DT, f"window {window} s does not separate 3 Hz"
+    assert rec.settled[at].all() and rec.dwell_s[at][0] < 0.3 * 4.0, f"dwell {rec.dwell_s[at]} s"
+    assert abs(err[at][0]) < 1e-3, f"relative error {err[at]}"
+    monkeypatch.setattr("harness.stepped._separating_windows", lambda f, window_s, lines: 1)
+    short, err_short = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
+    assert not short.settled[at].any() and short.dwell_s[at][0] > 3.9 and abs(err_short[at][0]) > 5e-3
+    assert np.isnan(short.lines_hz[at, 0]).all()
+    others = ~at
+    np.testing.assert_array_equal(rec.measure_slices[others], short.measure_slices[others])
+
+
 def test_longest_dwell_ends_an_unsettled_step():
     rec, _ = run(rule(1e-6, max_dwell_s=0.6), noise=5e-6)
     assert not rec.settled.any(), "a tolerance of 1e-6 cannot be met through noise in 0.6 s"
