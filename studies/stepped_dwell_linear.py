@@ -1,6 +1,6 @@
 """How well does the stepped sine's dwell rule reach the steady state? A linear check.
 
-    python studies/stepped_dwell_linear.py          # about 5 min on one core (2 min before the rule fitted lines)
+    python studies/stepped_dwell_linear.py          # about 7 min on one core
 
 The paper preset's stepped sine (its 28 steps, least settle and window, tolerance and
 longest dwell) drives the linear reduced model of the built-in design (Z input to Z
@@ -8,7 +8,9 @@ output, no particles, the structural damping ratio set to zeta) as the FMU would
 driven: a discrete state-space model (bilinear at the communication step) behind the same
 ``advance`` interface. Each step's estimate is compared with the exact steady-state
 transmissibility (python-control). Rules compared: one window after the least settle
-(fixed dwell, tolerance 0), the preset's rule, and its tolerance halved.
+(fixed dwell, tolerance 0), the preset's rule, and its tolerance halved. Then, for the
+preset's rule at the smallest zeta, each step: its dwell, whether it settled, the lines
+fitted and its error.
 """
 
 from __future__ import annotations
@@ -79,6 +81,15 @@ def main():
             print(f"| {zeta:.4g} | {name} | {rec.excitation.time[-1]:.1f} | "
                   f"{np.abs(measured).max():.4g} / {np.abs(exact).max():.4g} | "
                   f"{100 * err[k]:.2g} % at {steps[k]:g} Hz | {settled} | {worst} |")
+            if zeta == min(ZETAS) and s is PAPER:
+                per_step = (rec, err)
+    rec, err = per_step
+    print(f"\nPer step, the preset's rule at zeta = {min(ZETAS):.4g}:\n")
+    print("| step [Hz] | dwell [s] | settled | lines [Hz] | error |")
+    print("|---|---|---|---|---|")
+    for f, dwell, settled, lines, e in zip(steps, rec.dwell_s, rec.settled, rec.lines_hz, err):
+        found = ", ".join(f"{x:.2f}" for x in lines[np.isfinite(lines)]) or "-"
+        print(f"| {f:g} | {dwell:.2f} | {'yes' if settled else 'no'} | {found} | {100 * e:.2g} % |")
 
 
 if __name__ == "__main__":
