@@ -404,7 +404,9 @@ class SweepSettings:
             if d[k] == off:  # the key of the settings before the field existed
                 d.pop(k)
         if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:
-            d["step_line"] = "largest"  # the dwell rule fits each step's ringing lines (harness.stepped)
+            # the dwell rule fits each step's ringing lines, in longer windows beside a known
+            # line (harness.stepped)
+            d["step_line"] = "largest, longer windows beside a known line"
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
