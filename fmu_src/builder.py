@@ -25,6 +25,8 @@ from xml.etree import ElementTree as ET
 from mgsp_core.interface import unit_of
 
 SLAVE = Path(__file__).resolve().parent / "mgsp_isolator_fmu.py"
+#: the slaves' safe refusal of an FMI call, carried in every FMU's resources
+REFUSAL = SLAVE.with_name("mgsp_fmi_refusal.py")
 
 #: distributions the FMU imports at run time, found by running it with particles in an
 #: environment without them: numpy; scipy (modal reduction and packing, at initialisation);
@@ -111,7 +113,7 @@ def build(out_dir: Path, self_contained: bool = False) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         pkg = Path(tmp) / "mgsp_core"
         shutil.copytree(Path(mgsp_core.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
-        raw = FmuBuilder.build_FMU(SLAVE, dest=Path(tmp) / "raw", project_files=[pkg],
+        raw = FmuBuilder.build_FMU(SLAVE, dest=Path(tmp) / "raw", project_files=[pkg, REFUSAL],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                    needsExecutionTool=False)
         target = out_dir / "MGSP.fmu"

@@ -137,6 +137,7 @@ if _START_PROBLEM:
     raise ImportError(_START_PROBLEM)
 
 import numpy as np  # noqa: E402
+from mgsp_fmi_refusal import refuse  # noqa: E402
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
@@ -225,8 +226,7 @@ class MGSP(Fmi2Slave):
         try:
             self._sim = CoupledSimulator(self._design())
         except Exception as exc:
-            self.log(f"MGSP initialisation refused: {exc}", Fmi2Status.error)
-            raise
+            refuse(self, f"MGSP initialisation refused: {exc}")
         self._out[:] = self._sim.out
 
     def do_step(self, current_time, step_size):

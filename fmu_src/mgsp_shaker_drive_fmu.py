@@ -9,9 +9,9 @@ The module name is unique to this FMU (pythonfmu slaves share the host's interpr
 
 import math
 
+from mgsp_fmi_refusal import refuse
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
 
 _PARAMETERS = {"amplitude_x": 0.0, "amplitude_y": 0.0, "amplitude_z": 20.0, "frequency": 30.0,
                "ramp_time": 0.2}
@@ -40,8 +40,7 @@ class ShakerDrive(Fmi2Slave):
         for name in ("frequency", "ramp_time"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                self.log(f"{name} = {value!r}: must be a finite number >= 0", Fmi2Status.error)
-                raise ValueError(f"{name} must be >= 0")
+                refuse(self, f"{name} = {value!r}: must be a finite number >= 0")
 
     def do_step(self, current_time, step_size):
         t = current_time + step_size

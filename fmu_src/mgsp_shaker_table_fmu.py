@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from mgsp_fmi_refusal import refuse
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
@@ -51,8 +52,7 @@ class ShakerTable(Fmi2Slave):
 
     def exit_initialization_mode(self):
         if self.extrapolation not in (0, 1):
-            self.log(f"extrapolation = {self.extrapolation!r}: must be 0 (hold) or 1 (linear)", Fmi2Status.error)
-            raise ValueError("extrapolation must be 0 or 1")
+            refuse(self, f"extrapolation = {self.extrapolation!r}: must be 0 (hold) or 1 (linear)")
         with open(Path(self.resources) / "table_modes.json") as f:
             m = json.load(f)
         om, z = np.asarray(m["omega_rad_s"]), np.asarray(m["damping_ratio"])

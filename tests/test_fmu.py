@@ -217,6 +217,46 @@ def test_invalid_parameter_refused_at_initialisation(fmu, md, unzip, capsys):
     assert "fill_fraction = 1.5" in out and "[0, 0.95]" in out
 
 
+_REFUSE_AND_FREE = """
+import gc, sys
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+unzip, md = sys.argv[1], read_model_description(sys.argv[1])
+vr = {v.name: v.valueReference for v in md.modelVariables}
+for k in range(3):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=f"refused{k}")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([vr["fill_fraction"]], [1.5])
+    try:
+        s.exitInitializationMode()
+    except FMICallException as exc:
+        print("status", exc.status)
+    s.freeInstance()
+gc.collect()
+cls = sys.modules["mgsp_isolator_fmu"].MGSP
+print("instances", sum(type(o) is cls for o in gc.get_objects()))
+print("unowned references", sys.getrefcount(cls) - 1 - len(gc.get_referrers(cls)))
+"""
+
+
+def test_refused_instances_are_freed_safely(unzip):
+    """A master that frees each instance after its refused initialisation (three times over,
+    in a process of its own) goes on, and every refused instance is released exactly once:
+    pythonfmu's wrapper releases the slave's objects once too often after an exception, which
+    without the slave's compensation (mgsp_fmi_refusal) ends this host at the second free."""
+    proc = subprocess.run([sys.executable, "-c", _REFUSE_AND_FREE, str(unzip)], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, f"the host ended with {proc.returncode}: {proc.stderr[-2000:]}"
+    lines = proc.stdout.split("\n")
+    assert lines.count("status 4") == 3, proc.stdout  # fmi2Fatal: pythonfmu's status for an exception
+    assert "instances 0" in lines, proc.stdout
+    assert "unowned references 0" in lines, proc.stdout
+
+
 def test_two_instances_independent_and_reset_reproduces(fmu, md, unzip):
     a = Slave(fmu, md, unzip, name="a")
     b = Slave(fmu, md, unzip, name="b")
