@@ -344,6 +344,8 @@ class Particles:
     rolling_friction: float = 0.0
     #: number of representative cells simulated; 0 simulates every cell
     representative_cells: int = 19
+    #: seed of the settled packings (the particles' arrangement); the count a fill fraction
+    #: gives does not depend on it (:data:`mgsp_core.particles.packing.COUNT_SEED`)
     seed: int = 0
     #: DEM time step [s]; 0 chooses it from the Hertz and Rayleigh times (0.3 of the
     #: smaller: shaken beds dissipate within their seed scatter of 0.0125 of it,

@@ -107,6 +107,17 @@ def test_same_seed_is_bitwise_identical_and_state_restores(design):
     assert np.array_equal(out, out_end) and np.array_equal(acc, acc_end)
 
 
+def test_another_seed_arranges_the_same_particles(design):
+    """A fill fraction gives one particle count whatever the seed (a column's count varies
+    with its packing: seeds 0 and 1 settle columns of different counts at 93 % fill); the
+    seed changes where the particles lie."""
+    beds = [patch_bed(dataclasses.replace(design, particles=dataclasses.replace(design.particles, seed=s)),
+                      1, 0.93) for s in (0, 1, 2)]
+    counts = [b.particles_per_cell for b in beds]
+    assert counts[0] > 0 and counts[1:] == counts[:1] * 2, counts
+    assert not np.array_equal(beds[0].arrays.x, beds[1].arrays.x), "seed 1 arranges them as seed 0"
+
+
 def test_wrench_at_rest_is_the_particle_weight_and_moment_about_p_ref(design):
     bed = bed_from_design(design, fill=0.25)
     out = bed.prime(np.zeros(3))

@@ -262,8 +262,7 @@ def _packings(p: Particles, prm: np.ndarray, wall_n: np.ndarray, cell_height_m: 
             found = (int(z["n"]), packing.SettledBeds(z["positions_m"].copy(), z["bed_height_m"].copy(),
                                                        z["solid_fraction"].copy(), float(z["settle_time_s"])))
     except (OSError, KeyError, ValueError):
-        n = per_cell if per_cell is not None else packing.fill_count(sp2, wall_n, fill,
-                                                                     cell_height_m, p.seed)
+        n = per_cell if per_cell is not None else packing.fill_count(sp2, wall_n, fill, cell_height_m)
         beds = packing.settle(sp2, wall_n, n, n_packings if n else 1, cell_height_m, p.seed)
         found = (n, beds)
         cache.store(path, lambda tmp: np.savez(tmp, n=n, positions_m=beds.positions_m,

@@ -9,7 +9,11 @@ the cell frame: origin at the cell centre, z = 0 at the core mid-plane, floor at
 
 The particle count for a fill fraction phi (filled height / cell height) is found once
 per design: a generous column is settled and every particle whose top lies above the
-fill line ``-h/2 + phi h`` is removed; the count left is the count of every cell.
+fill line ``-h/2 + phi h`` is removed; the count left is the count of every cell. The
+column is settled with :data:`COUNT_SEED` whatever the seed of the beds, so that beds of
+different seeds at one fill fraction hold the same particles, arranged differently (a
+column's count varies with its packing: at 93 % fill, 2e9 Pa, seeds 0 and 1 gave 77 and 74
+particles per cell, and the peak moved by 2.8 %, docs/studies/speed-levers.md).
 """
 
 from __future__ import annotations
@@ -22,7 +26,10 @@ import numpy as np
 from mgsp_core.particles import honeycomb
 from mgsp_core.particles import kernels as dk
 
-__all__ = ["SettledBeds", "lattice_column", "settle", "fill_count"]
+__all__ = ["COUNT_SEED", "SettledBeds", "lattice_column", "settle", "fill_count"]
+
+#: seed of the column that turns a fill fraction into a particle count (module text)
+COUNT_SEED = 0
 
 
 @dataclass(frozen=True)
@@ -144,12 +151,11 @@ def settle(prm: np.ndarray, wall_n: np.ndarray, n: int, n_packings: int, cell_he
     return SettledBeds(pos, height, sf, t)
 
 
-def fill_count(prm: np.ndarray, wall_n: np.ndarray, fill: float, cell_height_m: float,
-               seed: int) -> int:
+def fill_count(prm: np.ndarray, wall_n: np.ndarray, fill: float, cell_height_m: float) -> int:
     """Particles per cell for fill fraction ``fill`` (filled height / cell height).
 
-    A column of about 1.3 times the expected count is settled; the particles whose top is
-    above the fill line are counted out.
+    A column of about 1.3 times the expected count is settled from :data:`COUNT_SEED`; the
+    particles whose top is above the fill line are counted out.
     """
     if fill <= 0.0:
         return 0
@@ -158,11 +164,11 @@ def fill_count(prm: np.ndarray, wall_n: np.ndarray, fill: float, cell_height_m: 
     area = honeycomb.hexagon_area_m2(apo)
     vp = 4.0 / 3.0 * math.pi * r ** 3
     guess = int(math.ceil(1.3 * 0.6 * area * fill * cell_height_m / vp)) + 12
-    beds = settle(prm, wall_n, guess, 1, cell_height_m, seed)
+    beds = settle(prm, wall_n, guess, 1, cell_height_m, COUNT_SEED)
     z = beds.positions_m[0, :, 2]
     line = -0.5 * cell_height_m + fill * cell_height_m
     kept = int(np.count_nonzero(z + r <= line))
     if kept == guess:  # the column did not reach the line: settle a taller one
-        beds = settle(prm, wall_n, 2 * guess, 1, cell_height_m, seed)
+        beds = settle(prm, wall_n, 2 * guess, 1, cell_height_m, COUNT_SEED)
         kept = int(np.count_nonzero(beds.positions_m[0, :, 2] + r <= line))
     return kept
