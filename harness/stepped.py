@@ -36,14 +36,27 @@ A :class:`DwellRule` says how many windows a step measures:
   that lies closer to the step frequency: it cannot be told apart from the fundamental in a
   window (at a resonant step, none is fitted).
 
-  Such a line keeps a step from settling where a lightly damped mode lies just beside it
-  (the structure's 99.3 Hz mode beside the 100 Hz step). So a step that has not settled after
-  the least four windows, and beside which one of the previous step's lines lies too close to
-  be fitted, measures from then on in windows of m of its own, m the fewest that put that
-  line `SEPARATING_MARGIN` times `LINE_SEPARATION_CYCLES` cycles per window away (the windows
-  so far merged into the first of them), if four of them fit in the longest dwell; the line
-  is then found and fitted like any other. A step that settles in its least four windows
-  is measured as without this.
+  Such a mode keeps a step from settling where it rings within half a cycle per window of
+  the step frequency (at a resonant step, or the structure's 99.3 Hz mode beside the 100 Hz
+  step): fitted by the fundamental alone, its decay reads as drift, for as long as it takes to
+  decay (3.2 s at zeta = 1/600 and 30 Hz). So a step not settled after `DECAY_WINDOWS`
+  windows, the largest line left beside its fundamental and fitted lines
+  (:func:`harness.frf.residual_line`) lying that close, is judged by its transient's decay:
+  back-to-back windows see the mode's free decay as a geometric sequence, ``H_k = A + C z^k``
+  and its image (:func:`decay_fit`), which gives the mode's frequency (to a whole number of
+  cycles per window, the one nearest the residual's line) and decay rate; the step's estimate
+  is then the fit, over all its windows, of the fundamental beside a sinusoid decaying at that
+  rate (:func:`harness.frf.fundamental`, ``SteppedRecord.transient``), and the step is settled
+  when the standard error of the geometric fit's ``A`` (``z``'s own uncertainty included) and
+  the estimate's change from the same fit over all but the last window are both at most the
+  tolerance; a step settled this way reports those two as its uncertainty and drift.
+
+  Where that does not settle it, a step beside which one of the previous step's lines lies
+  too close to be fitted measures, after `DECAY_WINDOWS` windows, in windows of m of its own,
+  m the fewest that put that line `SEPARATING_MARGIN` times `LINE_SEPARATION_CYCLES` cycles
+  per window away (the windows so far merged into the first of them), if four of them fit in
+  the longest dwell; the line is then found and fitted like any other. A step that settles by
+  its windows' scatter in its least four windows is measured as without either.
 
 Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
 of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
@@ -680,10 +693,11 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
     else when the step is settled or the next window would pass the longest dwell (at least
     MIN_WINDOWS windows). `windows_h` (see :func:`_run_schedule`) is needed with a tolerance
     > 0, which fits the step's lines (module text); with a tolerance of 0 it gives the one
-    window's estimate, without lines, if given. A step not settled after MIN_WINDOWS windows
-    whose `known_lines` [Hz] (the previous step's) hold one too close to `f` to be told apart
-    in a window measures from then on in windows long enough to separate it, the windows so
-    far merged into them (module text).
+    window's estimate, without lines, if given. A step not settled after DECAY_WINDOWS windows
+    with a mode ringing too close to `f` is judged by its transient's decay; if that does not
+    settle it and its `known_lines` [Hz] (the previous step's) hold one too close to `f` to be
+    told apart in a window, it measures from then on in windows long enough to separate it,
+    the windows so far merged into them (module text).
 
     Returns
     -------
