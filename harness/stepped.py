@@ -49,7 +49,12 @@ A :class:`DwellRule` says how many windows a step measures:
   rate (:func:`harness.frf.fundamental`, ``SteppedRecord.transient``), and the step is settled
   when the standard error of the geometric fit's ``A`` (``z``'s own uncertainty included) and
   the estimate's change from the same fit over all but the last window are both at most the
-  tolerance; a step settled this way reports those two as its uncertainty and drift.
+  tolerance, the fitted mode beats against the fundamental by at least `MIN_BEAT_CYCLES` over
+  the windows, and its decay rate is the one of all but the last window to within
+  `RATE_AGREEMENT` (a mode's free decay; near its resonance a particle damper's response also
+  drifts at the step frequency itself, with a wandering rate, which the model cannot tell
+  from a steady value); a step settled this way reports those two as its uncertainty and
+  drift.
 
   Where that does not settle it, a step beside which one of the previous step's lines lies
   too close to be fitted measures, after `DECAY_WINDOWS` windows, in windows of m of its own,
@@ -247,6 +252,15 @@ SEPARATING_MARGIN = 1.25
 #: all but the last, each with two windows more than its unknowns); a step beside a known
 #: line too close to fit switches to longer windows after as many
 DECAY_WINDOWS = MIN_WINDOWS + 3
+#: least beat [cycles] between a step's fundamental and the transient fitted beside it, over
+#: the step's windows: a particle damper's response near its resonance drifts at the step
+#: frequency itself (its level changes, no mode decays: theta-X at 25 % fill, 30.5 Hz, fitted
+#: there and extrapolated 7 % beyond the level it reached), which the decay model cannot
+#: tell from a steady value
+MIN_BEAT_CYCLES = 0.25
+#: largest relative change of the fitted decay rate from all but the last window to all: a
+#: mode's free decay has one rate; the same drift's fitted rate wandered from 0.8 to 2 /s
+RATE_AGREEMENT = 0.1
 #: how far from a step transient's z its image must lie, in units of |1 - z|, to be fitted
 #: beside it (:func:`decay_fit`)
 IMAGE_APART = 0.1
@@ -731,7 +745,9 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
         if not done and len(h) >= DECAY_WINDOWS and abs(near - f) < LINE_SEPARATION_CYCLES / window_s:
             transient, spread = decay_fit(h, window_s, f, near)
             before, _ = decay_fit(h[:-1], window_s, f, near)
-            if spread <= rule.tolerance and np.isfinite(before).all():
+            beats = abs(transient[0] - f) * len(h) * window_s >= MIN_BEAT_CYCLES
+            one_rate = abs(transient[1] - before[1]) <= RATE_AGREEMENT * transient[1]
+            if spread <= rule.tolerance and beats and one_rate:
                 whole = span_h(step_start, starts[0], sine.n_samples, f, lines, transient)
                 change = np.linalg.norm(whole - span_h(step_start, starts[0], starts[-1], f, lines, before))
                 if change <= rule.tolerance * np.linalg.norm(whole):
