@@ -7,8 +7,7 @@ One case of the paper preset (its dwell rule; the listed steps; overrides as ``m
 --set``) run by :func:`harness.sweep.run_sweep` into a fresh temporary directory, so nothing
 is resumed; with ``--step-runs N`` its steps run as N independent runs on the workers at once
 (:attr:`harness.presets.SweepSettings.step_runs`). Prints the wall time, the simulated time
-and the direct peak on one line, the direct |H| of every step on the next, then each step's
-dwell (marked where the step was judged by its transient's decay, or did not settle). Time it from
+and the direct peak on one line, the direct |H| of every step on the next. Time it from
 outside, several runs against the other setting (the machine is shared); nothing here is a
 test.
 """
@@ -52,9 +51,6 @@ def main(argv=None) -> int:
           f"{a.jobs} worker(s): wall {wall:.1f} s, simulated {r['simulated_s']:.2f} s, peak {h.max():.4g} at "
           f"{r['frequency'][int(np.argmax(h))]:g} Hz")
     print("steps: " + ", ".join(f"{f:g} Hz {v:.5g}" for f, v in zip(r["frequency"], h)))
-    print("dwell [s] (* judged by the transient's decay, ! not settled): " + ", ".join(
-        f"{f:g} Hz {d:.2f}{'*' * bool(np.isfinite(tr))}{'!' * (not ok)}" for f, d, tr, ok in
-        zip(r["frequency"], r["step_dwell_s"], r["step_transient_hz"], r["step_settled"])))
     return 0
 
 

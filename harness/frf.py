@@ -275,7 +275,7 @@ def transmissibility(base, response, dt, kind="displacement", settings=WelchSett
 # ------------------------------------------------------------------------ stepped sine
 
 
-def fundamental(t, record, frequency, lines=(), transient=None):
+def fundamental(t, record, frequency, lines=()):
     """Least-squares fundamental of `record` at a known frequency.
 
     Fits ``a sin(omega t) + b cos(omega t) + c`` with ``omega = 2 pi frequency`` and
@@ -285,10 +285,7 @@ def fundamental(t, record, frequency, lines=(), transient=None):
     the window holds an integer number of cycles. With `lines`, a sinusoid at each of their
     frequencies whose amplitude may change linearly over the window is fitted too, so that
     modes ringing on there, decaying, do not leak into the fundamental; the fit is then
-    exact for the sinusoids (the lines' amplitudes linear in time) plus offset. With a
-    `transient`, a sinusoid at its frequency decaying exponentially at its rate from the
-    record's start is fitted too (a mode's free decay beside the fundamental, which may lie
-    too close to it to be fitted as a line); the fit is then exact for it as well.
+    exact for the sinusoids (the lines' amplitudes linear in time) plus offset.
 
     Parameters
     ----------
@@ -301,9 +298,6 @@ def fundamental(t, record, frequency, lines=(), transient=None):
     lines : array_like, shape (n_lines,), optional
         Frequencies of further lines fitted with it [Hz], each > 0 and not `frequency`; nan
         entries are ignored. Needs n >= 4 + 4 n_lines samples.
-    transient : array_like, shape (2,), optional
-        ``(frequency [Hz], decay rate [1/s])`` of a decaying sinusoid fitted with it, the
-        frequency > 0 and the rate >= 0; all nan: none. Needs two samples more.
 
     Returns
     -------
@@ -324,8 +318,7 @@ def fundamental(t, record, frequency, lines=(), transient=None):
     if not (np.all(np.isfinite(lines) & (lines > 0) & (lines != frequency)) and t.size >= 4 + 4 * lines.size):
         raise ValueError(f"lines must be finite numbers > 0 Hz other than frequency = {frequency!r} Hz "
                          f"(and n >= 4 + 4 n_lines samples), got {lines.tolist()!r}")
-    transient = _checked_transient(transient, t.size - 4 - 4 * lines.size)
-    coef, basis = _sine_fit(t, record, (frequency,), lines, transient)
+    coef, basis = _sine_fit(t, record, (frequency,), lines)
     residual_rms = np.sqrt(np.mean((record.T - basis @ coef) ** 2, axis=0))
     # Shift the phase reference from t[0] back to t = 0.
     phasor = (coef[0] + 1j * coef[1]) * np.exp(-2j * np.pi * frequency * t[0])
@@ -371,51 +364,29 @@ def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count):
     if not (np.isfinite(separation_hz) and separation_hz > 0 and np.isfinite(lowest_hz) and lowest_hz >= 0):
         raise ValueError(f"separation_hz must be > 0 and lowest_hz >= 0 Hz, got {separation_hz!r} and "
                          f"{lowest_hz!r}")
+    n = fft.next_fast_len(4 * t.size, real=True)
+    bins = fft.rfftfreq(n, t[1] - t[0])
+    window = signal.windows.hann(t.size, sym=False)
     lines = np.full(count, np.nan)
     for j in range(count):
-        line = _largest_line(t, record, frequency, lines[:j], separation_hz, lowest_hz)
-        if not abs(line - frequency) >= separation_hz:  # none, or one too close (or nan)
+        coef, basis = _sine_fit(t, record, (frequency,), lines[:j])
+        power = (np.abs(fft.rfft((record.T - basis @ coef).T * window, n)) ** 2).sum(axis=0)
+        k = np.arange(1, power.size - 1)
+        free = (bins[k] >= lowest_hz) & np.all(np.abs(bins[k, None] - lines[None, :j]) >= separation_hz, axis=1)
+        peaks = k[(power[k] > power[k - 1]) & (power[k] >= power[k + 1]) & free]
+        if peaks.size == 0:
+            break
+        k = peaks[np.argmax(power[peaks])]
+        left, mid, right = np.log(power[k - 1:k + 2] + np.finfo(float).tiny)
+        curvature = left - 2 * mid + right
+        line = bins[k] + (0.5 * (left - right) / curvature if curvature < 0 else 0.0) * (bins[1] - bins[0])
+        if abs(line - frequency) < separation_hz:
             break
         lines[j] = line
     return lines
 
 
-def residual_line(t, record, frequency, lines, separation_hz, lowest_hz):
-    """The largest spectral line of `record` left beside its fundamental and `lines` [Hz].
-
-    As one step of :func:`ringing_lines`: the fundamental at `frequency`, an offset and the
-    `lines` are removed by least squares; the largest local maximum of the rest's power
-    spectrum at or above `lowest_hz`, at least `separation_hz` from each of `lines`, refined
-    by the parabola through its bin's logarithm and its neighbours', is returned [Hz] (nan if
-    there is none). It may lie close to `frequency`: a mode ringing beside a resonant step.
-    Arguments as in :func:`ringing_lines`; `lines` (n_lines,) [Hz], nan entries ignored.
-    """
-    t = np.asarray(t, dtype=float)
-    record = np.atleast_2d(np.asarray(record, dtype=float))
-    lines = np.asarray(lines, dtype=float).reshape(-1)
-    return _largest_line(t, record, frequency, lines[np.isfinite(lines)], separation_hz, lowest_hz)
-
-
-def _largest_line(t, record, frequency, lines, separation_hz, lowest_hz):
-    """The largest line of the residual beside the fundamental and `lines` [Hz] (module
-    functions above), nan if none."""
-    n = fft.next_fast_len(4 * t.size, real=True)
-    bins = fft.rfftfreq(n, t[1] - t[0])
-    window = signal.windows.hann(t.size, sym=False)
-    coef, basis = _sine_fit(t, record, (frequency,), lines)
-    power = (np.abs(fft.rfft((record.T - basis @ coef).T * window, n)) ** 2).sum(axis=0)
-    k = np.arange(1, power.size - 1)
-    free = (bins[k] >= lowest_hz) & np.all(np.abs(bins[k, None] - lines[None, :]) >= separation_hz, axis=1)
-    peaks = k[(power[k] > power[k - 1]) & (power[k] >= power[k + 1]) & free]
-    if peaks.size == 0:
-        return np.nan
-    k = peaks[np.argmax(power[peaks])]
-    left, mid, right = np.log(power[k - 1:k + 2] + np.finfo(float).tiny)
-    curvature = left - 2 * mid + right
-    return bins[k] + (0.5 * (left - right) / curvature if curvature < 0 else 0.0) * (bins[1] - bins[0])
-
-
-def stepped_sine_frf(t, x, y, step_frequency, measure_slices, lines=None, transients=None):
+def stepped_sine_frf(t, x, y, step_frequency, measure_slices, lines=None):
     """FRF at each step of a stepped sine from its measure windows.
 
     Parameters
@@ -434,10 +405,6 @@ def stepped_sine_frf(t, x, y, step_frequency, measure_slices, lines=None, transi
     lines : array_like, shape (n_steps, n_lines), optional
         Further lines fitted with each step's fundamental [Hz] (:func:`fundamental`), nan
         where none (``SteppedRecord.lines_hz``); None: none at any step.
-    transients : array_like, shape (n_steps, 2), optional
-        The decaying sinusoid fitted with each step's fundamental, ``(frequency [Hz], decay
-        rate [1/s])`` (:func:`fundamental`), nan where none (``SteppedRecord.transient``);
-        None: none at any step.
 
     Returns
     -------
@@ -454,14 +421,10 @@ def stepped_sine_frf(t, x, y, step_frequency, measure_slices, lines=None, transi
     if lines.ndim != 2 or lines.shape[0] != step_frequency.size:
         raise ValueError(f"lines must have shape (n_steps, n_lines) with n_steps = {step_frequency.size}, "
                          f"got {lines.shape}")
-    transients = np.full((step_frequency.size, 2), np.nan) if transients is None else np.asarray(transients, float)
-    if transients.shape != (step_frequency.size, 2):
-        raise ValueError(f"transients must have shape (n_steps, 2) = ({step_frequency.size}, 2), "
-                         f"got {transients.shape}")
     zx, zy, distortion = [], [], []
-    for f, (start, stop), g, tr in zip(step_frequency, measure_slices, lines, transients):
-        px, _ = fundamental(t[start:stop], x[start:stop], f, g, tr)
-        py, ry = fundamental(t[start:stop], y[..., start:stop], f, g, tr)
+    for f, (start, stop), g in zip(step_frequency, measure_slices, lines):
+        px, _ = fundamental(t[start:stop], x[start:stop], f, g)
+        py, ry = fundamental(t[start:stop], y[..., start:stop], f, g)
         zx.append(px)
         zy.append(py)
         distortion.append(ry / (np.abs(py) / np.sqrt(2.0)))
@@ -596,25 +559,11 @@ def modal_parameters(frequency, H, approx_frequency, f_lower, f_upper,
 # ------------------------------------------------------------------------ internals
 
 
-def _checked_transient(transient, spare):
-    """`transient` as ``(frequency [Hz], rate [1/s])`` or None (None or all nan), checked."""
-    if transient is None:
-        return None
-    tr = np.asarray(transient, dtype=float)
-    if tr.shape == (2,) and np.isnan(tr).all():
-        return None
-    if not (tr.shape == (2,) and np.all(np.isfinite(tr)) and tr[0] > 0 and tr[1] >= 0 and spare >= 2):
-        raise ValueError(f"transient must be (frequency > 0 Hz, decay rate >= 0 1/s), or all nan, with "
-                         f"n >= 6 + 4 n_lines samples, got {np.asarray(transient).tolist()!r}")
-    return tr
-
-
-def _sine_fit(t, record, frequencies, lines, transient=None):
+def _sine_fit(t, record, frequencies, lines):
     """Least-squares fit of `record` ((n,) or (n_out, n)) by sinusoids at `frequencies` [Hz],
     sinusoids at `lines` [Hz] whose amplitude may change linearly over the record (a decaying
-    mode, to first order), a sinusoid decaying from the record's start (`transient`:
-    frequency [Hz], rate [1/s]) and an offset: the coefficients (a_0, b_0, ..., c), the
-    fundamental's first, and the basis (n, n_coefficients)."""
+    mode, to first order), and an offset: the coefficients (a_0, b_0, ..., c), the fundamental's
+    first, and the basis (n, n_coefficients)."""
     columns = []
     for f in frequencies:
         omega_t = 2.0 * np.pi * f * (t - t[0])
@@ -623,10 +572,6 @@ def _sine_fit(t, record, frequencies, lines, transient=None):
         omega_t = 2.0 * np.pi * g * (t - t[0])
         ramp = (t - t[0]) / (t[-1] - t[0]) - 0.5
         columns += [np.sin(omega_t), np.cos(omega_t), ramp * np.sin(omega_t), ramp * np.cos(omega_t)]
-    if transient is not None:
-        omega_t = 2.0 * np.pi * transient[0] * (t - t[0])
-        decay = np.exp(-transient[1] * (t - t[0]))
-        columns += [decay * np.sin(omega_t), decay * np.cos(omega_t)]
     basis = np.column_stack(columns + [np.ones_like(t)])
     coef, *_ = np.linalg.lstsq(basis, record.T, rcond=None)
     return coef, basis

@@ -385,8 +385,7 @@ class SweepSettings:
         if self.excitation == "stepped" and self.settle_tolerance > 0:
             return ("ratio of the fundamentals (least squares at the step frequency, with up to two ringing "
                     "modes fitted beside it where they lie apart from it: step_lines_hz) over the second half "
-                    "of each step's measure windows; a step judged by its transient's decay, over all its "
-                    "windows with the decaying mode fitted beside it (step_transient_hz)")
+                    "of each step's measure windows")
         if self.excitation == "stepped":
             return "ratio of the fundamentals (least squares at the step frequency) over each step's measure window"
         if self.estimator == "tfestimate":
@@ -406,8 +405,8 @@ class SweepSettings:
                 d.pop(k)
         if d["excitation"] == "stepped" and d["settle_tolerance"] > 0:
             # the dwell rule fits each step's ringing lines, in longer windows beside a known
-            # line, and judges an unsettled step by its transient's decay (harness.stepped)
-            d["step_line"] = "largest, longer windows beside a known line, transient's decay"
+            # line (harness.stepped)
+            d["step_line"] = "largest, longer windows beside a known line"
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))

@@ -90,8 +90,7 @@ def assemble(results: dict, settings: SweepSettings):
                  "max_overlap_ratio")}
     within = np.ones(shape_case, dtype=bool)
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
-                (("step_uncertainty", "step_drift", "step_dwell_s", "step_communication_step_s", "step_transient_hz",
-                  "step_transient_decay_1_s") if stepped else ())}
+                (("step_uncertainty", "step_drift", "step_dwell_s", "step_communication_step_s") if stepped else ())}
     if stepped:  # the lines fitted beside each step's fundamental (harness.stepped)
         lines = np.full(shape_case + [np.shape(first["step_lines_hz"])[0], freq.size], np.nan)
     settled = np.zeros(shape_case + [freq.size], dtype=bool)
@@ -150,11 +149,6 @@ def assemble(results: dict, settings: SweepSettings):
         ds["step_communication_step_s"] = (dims_step, per_step["step_communication_step_s"], {
             "long_name": "communication step of the step's settle dwell and windows (SweepSettings."
                          "communication_step; nan where exact)", "units": "s"})
-        ds["step_transient_hz"] = (dims_step, per_step["step_transient_hz"], {
-            "long_name": "frequency of the decaying sinusoid fitted beside the fundamental of a step judged by "
-                         "its transient's decay; nan elsewhere (harness.stepped)", "units": "Hz"})
-        ds["step_transient_decay_1_s"] = (dims_step, per_step["step_transient_decay_1_s"], {
-            "long_name": "decay rate of that sinusoid", "units": "1/s"})
         ds["step_lines_hz"] = (dims_case + ["line", "frequency"], lines, {
             "long_name": "frequencies of the lines (modes ringing on after the glide) fitted beside the step's "
                          "fundamental; nan where none was (harness.stepped)", "units": "Hz"})

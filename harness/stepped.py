@@ -36,32 +36,14 @@ A :class:`DwellRule` says how many windows a step measures:
   that lies closer to the step frequency: it cannot be told apart from the fundamental in a
   window (at a resonant step, none is fitted).
 
-  Such a mode keeps a step from settling where it rings within half a cycle per window of
-  the step frequency (at a resonant step, or the structure's 99.3 Hz mode beside the 100 Hz
-  step): fitted by the fundamental alone, its decay reads as drift, for as long as it takes to
-  decay (3.2 s at zeta = 1/600 and 30 Hz). So a step not settled after `DECAY_WINDOWS`
-  windows, the largest line left beside its fundamental and fitted lines
-  (:func:`harness.frf.residual_line`) lying that close, is judged by its transient's decay:
-  back-to-back windows see the mode's free decay as a geometric sequence, ``H_k = A + C z^k``
-  and its image (:func:`decay_fit`), which gives the mode's frequency (to a whole number of
-  cycles per window, the one nearest the residual's line) and decay rate; the step's estimate
-  is then the fit, over all its windows, of the fundamental beside a sinusoid decaying at that
-  rate (:func:`harness.frf.fundamental`, ``SteppedRecord.transient``), and the step is settled
-  when the standard error of the geometric fit's ``A`` (``z``'s own uncertainty included) and
-  the estimate's change from the same fit over all but the last window are both at most the
-  tolerance, the fitted mode beats against the fundamental by at least `MIN_BEAT_CYCLES` over
-  the windows, and its decay rate is the one of all but the last window to within
-  `RATE_AGREEMENT` (a mode's free decay; near its resonance a particle damper's response also
-  drifts at the step frequency itself, with a wandering rate, which the model cannot tell
-  from a steady value); a step settled this way reports those two as its uncertainty and
-  drift.
-
-  Where that does not settle it, a step beside which one of the previous step's lines lies
-  too close to be fitted measures, after `DECAY_WINDOWS` windows, in windows of m of its own,
-  m the fewest that put that line `SEPARATING_MARGIN` times `LINE_SEPARATION_CYCLES` cycles
-  per window away (the windows so far merged into the first of them), if four of them fit in
-  the longest dwell; the line is then found and fitted like any other. A step that settles by
-  its windows' scatter in its least four windows is measured as without either.
+  Such a line keeps a step from settling where a lightly damped mode lies just beside it
+  (the structure's 99.3 Hz mode beside the 100 Hz step). So a step that has not settled after
+  the least four windows, and beside which one of the previous step's lines lies too close to
+  be fitted, measures from then on in windows of m of its own, m the fewest that put that
+  line `SEPARATING_MARGIN` times `LINE_SEPARATION_CYCLES` cycles per window away (the windows
+  so far merged into the first of them), if four of them fit in the longest dwell; the line
+  is then found and fitted like any other. A step that settles in its least four windows
+  is measured as without this.
 
 Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
 of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
@@ -96,10 +78,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.excitation import ContinuousSine, Excitation, check_below_nyquist, concatenate
-from harness.frf import fundamental, residual_line, ringing_lines
+from harness.frf import fundamental, ringing_lines
 from mgsp_core.validation import check_integer, check_positive, check_range, fail
 
-__all__ = ["DwellRule", "PeakRefinement", "SteppedRecord", "SteppedSine", "cycles", "decay_fit", "measure_stepped",
+__all__ = ["DwellRule", "PeakRefinement", "SteppedRecord", "SteppedSine", "cycles", "measure_stepped",
            "refined_frequencies", "stepped_sine", "window_statistics"]
 
 
@@ -215,10 +197,6 @@ class SteppedRecord:
     lines_hz : ndarray, shape (n_steps, RINGING_LINES)
         The lines fitted with each step's fundamental [Hz] (module text), nan-padded (all nan
         with a tolerance of 0); pass them to :func:`harness.frf.stepped_sine_frf`.
-    transient : ndarray, shape (n_steps, 2)
-        ``(frequency [Hz], decay rate [1/s])`` of the decaying sinusoid fitted with the
-        fundamental of a step judged by its transient's decay (module text), nan elsewhere;
-        pass them to :func:`harness.frf.stepped_sine_frf`.
     """
 
     excitation: Excitation
@@ -232,7 +210,6 @@ class SteppedRecord:
     dwell_s: np.ndarray
     interval_s: np.ndarray
     lines_hz: np.ndarray
-    transient: np.ndarray
 
 
 #: fewest windows of a step with a tolerance > 0
@@ -248,22 +225,6 @@ RINGING_LINES = 2
 #: line put it (module text): the line's frequency found in the step's own record may lie
 #: closer than the previous step's estimate
 SEPARATING_MARGIN = 1.25
-#: fewest windows of a step judged by its transient's decay (:func:`decay_fit` of them and of
-#: all but the last, each with two windows more than its unknowns); a step beside a known
-#: line too close to fit switches to longer windows after as many
-DECAY_WINDOWS = MIN_WINDOWS + 3
-#: least beat [cycles] between a step's fundamental and the transient fitted beside it, over
-#: the step's windows: a particle damper's response near its resonance drifts at the step
-#: frequency itself (its level changes, no mode decays: theta-X at 25 % fill, 30.5 Hz, fitted
-#: there and extrapolated 7 % beyond the level it reached), which the decay model cannot
-#: tell from a steady value
-MIN_BEAT_CYCLES = 0.25
-#: largest relative change of the fitted decay rate from all but the last window to all: a
-#: mode's free decay has one rate; the same drift's fitted rate wandered from 0.8 to 2 /s
-RATE_AGREEMENT = 0.1
-#: how far from a step transient's z its image must lie, in units of |1 - z|, to be fitted
-#: beside it (:func:`decay_fit`)
-IMAGE_APART = 0.1
 
 
 def cycles(seconds, frequency, least):
@@ -301,98 +262,6 @@ def window_statistics(h):
     q = second.shape[0] // 2
     drift = np.linalg.norm(second[:q].mean(axis=0) - second[q:].mean(axis=0)) / scale
     return first, uncertainty, drift
-
-
-def decay_fit(h, window_s, f, near_hz):
-    """Fit a step's window transmissibilities as a steady value plus a mode's free decay.
-
-    Back-to-back windows of one length T see a real mode decaying at ``s = -rate + 2 pi i
-    frequency`` beside the fundamental at ``omega = 2 pi f`` as ``H_k = A + C z^k + E w^k``
-    with ``z = exp((s - i omega) T)`` and its image ``w = conj(z) exp(-2 i omega T)`` (the
-    mode's negative frequency seen by the window fit): one ``z`` for all judged outputs,
-    started from the successive differences (``D_{k+1} = z D_k``) and refined by least
-    squares, ``A``, ``C``, ``E`` of each output linear in it.
-
-    Parameters
-    ----------
-    h : ndarray, complex, shape (n_windows, n_judged)
-        ``H_w`` of each window.
-    window_s : float
-        The windows' length T [s].
-    f : float
-        The step frequency [Hz].
-    near_hz : float
-        Where the mode rings [Hz], from the step's spectrum: ``z`` gives its frequency only
-        to a whole number of cycles per window, the one nearest `near_hz` is taken.
-
-    Returns
-    -------
-    transient : ndarray, shape (2,)
-        ``(frequency [Hz], decay rate [1/s])``; nan where the windows show no decay (fewer
-        than MIN_WINDOWS + 2 of them, ``|z| >= 1`` or ``z = 0``).
-    uncertainty : float
-        ``||se(A)|| / ||A||`` [-], the standard error from the fit's residual (nan without
-        the transient).
-    """
-    from scipy import optimize
-
-    n = h.shape[0]
-    none = np.full(2, np.nan), np.nan
-    d = np.diff(h, axis=0)
-    power = np.vdot(d[:-1], d[:-1]).real
-    if n < MIN_WINDOWS + 2 or not power > 0:
-        return none
-    k = np.arange(n)
-    image = np.exp(-4j * np.pi * f * window_s)
-    z0 = np.vdot(d[:-1], d[1:]) / power
-    if not 0 < abs(z0) < 1:
-        return none
-    # the image is fitted where it can be told from z (IMAGE_APART): beside it, it is one more
-    # geometric term like z's that would fit noise
-    imaged = bool(abs(np.conj(z0) * image - z0) >= IMAGE_APART * abs(1 - z0))
-
-    def terms(z):
-        return [np.ones(n), z ** k] + [(np.conj(z) * image) ** k] * imaged
-
-    def fit(z):
-        m = np.column_stack(terms(z))
-        coef, *_ = np.linalg.lstsq(m, h, rcond=None)
-        return m, coef, (np.abs(h - m @ coef) ** 2).sum(axis=0)
-
-    step = 0.1 * abs(1 - z0)
-    best = optimize.minimize(lambda p: fit(complex(*p))[2].sum(), [z0.real, z0.imag], method="Nelder-Mead",
-                             options={"initial_simplex": [[z0.real, z0.imag], [z0.real + step, z0.imag],
-                                                          [z0.real, z0.imag + step]],
-                                      "xatol": 1e-9, "fatol": 0.0, "maxiter": 400})
-    z = complex(*best.x)
-    if not 0 < abs(z) < 1:
-        return none
-    m, coef, residual = fit(z)
-    # standard errors from the linearised fit, z's own uncertainty included: the real
-    # Jacobian of the residuals (real and imaginary parts of every window and output) in the
-    # real and imaginary parts of each output's coefficients and of z
-    j, q = h.shape[1], m.shape[1]
-    dz = k * z ** np.maximum(k - 1, 0)
-    dw = k * np.conj(z) ** np.maximum(k - 1, 0) * image ** k * imaged
-    e = coef[2] if imaged else np.zeros(j)
-    blocks = []
-    for r in range(j):
-        cols = np.zeros((n, j, 2 * q), dtype=complex)
-        cols[:, r, 0::2], cols[:, r, 1::2] = m, 1j * m
-        blocks.append(cols.reshape(n * j, 2 * q))
-    shared = np.column_stack([(coef[1][None, :] * dz[:, None] + e[None, :] * dw[:, None]).ravel(),
-                              (1j * coef[1][None, :] * dz[:, None] - 1j * e[None, :] * dw[:, None]).ravel()])
-    jac = np.hstack(blocks + [shared])
-    jac = np.vstack([jac.real, jac.imag])
-    dof = jac.shape[0] - jac.shape[1]
-    if dof < 1:
-        return none
-    cov = residual.sum() / dof * np.linalg.pinv(jac.T @ jac)
-    se = np.sqrt(np.array([cov[2 * q * r, 2 * q * r] + cov[2 * q * r + 1, 2 * q * r + 1] for r in range(j)]))
-    cycles = np.angle(z) / (2 * np.pi)  # per window, to a whole number
-    cycles += np.round((near_hz - f) * window_s - cycles)
-    transient = np.array([f + cycles / window_s, -np.log(abs(z)) / window_s])
-    return transient, float(np.linalg.norm(se) / np.linalg.norm(coef[0]))
 
 
 def stepped_sine(frequencies, dt, amplitude, rule: DwellRule, amplitude_kind="displacement") -> SteppedSine:
@@ -485,37 +354,26 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
     # reused while they stay
     kept = [None, None, []]
 
-    def step_samples(step_start):
+    def windows_h(step_start, bounds, f, fit_lines, step_dt):
         # the step's samples from its first block on (a step starts at a block's start)
         j = ends.index(step_start)
         t = np.concatenate([b.time for b in played[j:]])
         x = np.concatenate([b.displacement for b in played[j:]])
         y = np.hstack([outputs[j][judged, -1:]] + [o[judged] for o in outputs[j + 1:]])[:, :t.size]
-        return t, x, y
-
-    def windows_h(step_start, bounds, f, fit_lines, step_dt):
-        t, x, y = step_samples(step_start)
         window_s = (bounds[1] - bounds[0]) * step_dt
-        separation = LINE_SEPARATION_CYCLES / window_s
-        lines = ringing_lines(t, y, f, separation, 1.0 / window_s, RINGING_LINES) \
+        lines = ringing_lines(t, y, f, LINE_SEPARATION_CYCLES / window_s, 1.0 / window_s, RINGING_LINES) \
             if fit_lines else np.full(RINGING_LINES, np.nan)
-        near = residual_line(t, y, f, lines, separation, 1.0 / window_s) if fit_lines else np.nan
         if kept[0] != (step_start, bounds[1]) or not np.array_equal(kept[1], lines, equal_nan=True):
             kept[:] = (step_start, bounds[1]), lines, []
         h = kept[2]
         for a, b in zip(bounds[len(h):-1], bounds[len(h) + 1:]):
             w = slice(a - step_start, b - step_start)
             h.append(fundamental(t[w], y[:, w], f, lines)[0] / fundamental(t[w], x[w], f, lines)[0])
-        return np.array(h), lines, near
-
-    def span_h(step_start, a, b, f, lines, transient):
-        t, x, y = step_samples(step_start)
-        w = slice(a - step_start, b - step_start)
-        return fundamental(t[w], y[:, w], f, lines, transient)[0] / fundamental(t[w], x[w], f, lines, transient)[0]
+        return np.array(h), lines
 
     row = None if refine is None else judged.index(refine.output)
     frequencies, blocks, steps = _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule,
-                                               run, (windows_h, span_h), progress, refine, row)
+                                               run, windows_h, progress, refine, row)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
     order = np.argsort(frequencies, kind="stable")
@@ -619,16 +477,12 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     run : callable(Excitation, float), optional
         Called with every block in order and its sample interval [s]: the system moves
         through it.
-    windows_h : (callable, callable), optional
+    windows_h : callable(int, list of int, float, bool, float) -> (ndarray, ndarray), optional
         ``windows_h(step_start, bounds, f, fit_lines, h)``: the judged transmissibilities
         (n_windows, n_judged) of the step that began at sample `step_start`, in its windows
         ``[bounds[i], bounds[i + 1])`` at `f` [Hz] sampled every `h` [s], and the lines fitted
-        with them [Hz] (RINGING_LINES, nan-padded; all nan without `fit_lines`), and the
-        largest line left beside them (:func:`harness.frf.residual_line`, nan without
-        `fit_lines`); and
-        ``span_h(step_start, a, b, f, lines, transient)``: the judged transmissibilities
-        (n_judged,) fitted over samples ``[a, b)`` with those lines and a transient
-        (:func:`harness.frf.fundamental`); needed with a tolerance > 0 or a refinement.
+        with them [Hz] (RINGING_LINES, nan-padded; all nan without `fit_lines`); needed with a
+        tolerance > 0 or a refinement.
     progress : callable(int, int, float), optional
         As in :func:`measure_stepped`.
     refine : PeakRefinement, optional
@@ -644,7 +498,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         The record's blocks in order.
     steps : dict
         ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``,
-        ``interval_s``, ``lines_hz``, ``transient`` as in :class:`SteppedRecord`, in run order.
+        ``interval_s``, ``lines_hz`` as in :class:`SteppedRecord`, in run order.
     """
     if not callable(dt):
         check_positive("dt", dt)
@@ -654,7 +508,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     sine = ContinuousSine(given[0], interval(given[0]), amplitude, amplitude_kind, rule.ramp_cycles / given[0])
     blocks, run_f, measured = [], [], []
     steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s",
-                             "interval_s", "lines_hz", "transient")}
+                             "interval_s", "lines_hz")}
 
     def play(block):
         blocks.append(block)
@@ -684,7 +538,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         run_f.append(f)
         if refine is not None:
             measured.append((f, float(abs(estimate[row]))))
-        for name, value in zip(("uncertainty", "drift", "settled", "lines_hz", "transient"), statistics):
+        for name, value in zip(("uncertainty", "drift", "settled", "lines_hz"), statistics):
             steps[name].append(value)
         steps["windows"].append(len(starts))
         steps["measure_slices"].append((starts[first], sine.n_samples))
@@ -696,9 +550,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         "measure_slices": np.array(steps["measure_slices"], dtype=int).reshape(-1, 2),
         "windows": np.array(steps["windows"], dtype=int), "uncertainty": np.array(steps["uncertainty"]),
         "drift": np.array(steps["drift"]), "settled": np.array(steps["settled"], dtype=bool),
-        "dwell_s": np.array(steps["dwell_s"]), "interval_s": np.array(steps["interval_s"]),
-        "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES),
-        "transient": np.array(steps["transient"], dtype=float).reshape(-1, 2)}
+        "dwell_s": np.array(steps["dwell_s"]), "interval_s": np.array(steps["interval_s"]), "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
 
 
 def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, play, windows_h, known_lines=()):
@@ -707,11 +559,10 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
     else when the step is settled or the next window would pass the longest dwell (at least
     MIN_WINDOWS windows). `windows_h` (see :func:`_run_schedule`) is needed with a tolerance
     > 0, which fits the step's lines (module text); with a tolerance of 0 it gives the one
-    window's estimate, without lines, if given. A step not settled after DECAY_WINDOWS windows
-    with a mode ringing too close to `f` is judged by its transient's decay; if that does not
-    settle it and its `known_lines` [Hz] (the previous step's) hold one too close to `f` to be
-    told apart in a window, it measures from then on in windows long enough to separate it,
-    the windows so far merged into them (module text).
+    window's estimate, without lines, if given. A step not settled after MIN_WINDOWS windows
+    whose `known_lines` [Hz] (the previous step's) hold one too close to `f` to be told apart
+    in a window measures from then on in windows long enough to separate it, the windows so
+    far merged into them (module text).
 
     Returns
     -------
@@ -726,34 +577,18 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
     settled : bool
     lines_hz : ndarray, shape (RINGING_LINES,)
         The lines fitted [Hz], nan-padded.
-    transient : ndarray, shape (2,)
-        The decaying sinusoid fitted (frequency [Hz], decay rate [1/s]) of a step judged by
-        its transient's decay, else nan.
     """
     starts, t_first = [sine.n_samples], sine.time
-    none = np.full(2, np.nan)
     play(sine.dwell(window_s))
-    windows_h, span_h = windows_h if windows_h is not None else (None, None)
     while True:
         if rule.tolerance == 0:
             estimate = None if windows_h is None else windows_h(step_start, [starts[0], sine.n_samples], f,
                                                                 False, sine.dt)[0][0]
-            return starts, 0, estimate, np.nan, np.nan, True, np.full(RINGING_LINES, np.nan), none
-        h, lines, near = windows_h(step_start, starts + [sine.n_samples], f, True, sine.dt)
+            return starts, 0, estimate, np.nan, np.nan, True, np.full(RINGING_LINES, np.nan)
+        h, lines = windows_h(step_start, starts + [sine.n_samples], f, True, sine.dt)
         first, uncertainty, drift = window_statistics(h)
         done = len(h) >= MIN_WINDOWS and uncertainty <= rule.tolerance and drift <= rule.tolerance
-        if not done and len(h) >= DECAY_WINDOWS and abs(near - f) < LINE_SEPARATION_CYCLES / window_s:
-            transient, spread = decay_fit(h, window_s, f, near)
-            before, _ = decay_fit(h[:-1], window_s, f, near)
-            beats = abs(transient[0] - f) * len(h) * window_s >= MIN_BEAT_CYCLES
-            one_rate = abs(transient[1] - before[1]) <= RATE_AGREEMENT * transient[1]
-            if spread <= rule.tolerance and beats and one_rate:
-                whole = span_h(step_start, starts[0], sine.n_samples, f, lines, transient)
-                change = np.linalg.norm(whole - span_h(step_start, starts[0], starts[-1], f, lines, before))
-                if change <= rule.tolerance * np.linalg.norm(whole):
-                    return (starts, 0, whole, spread, change / np.linalg.norm(whole), True, lines,
-                            transient)
-        if not done and len(h) == DECAY_WINDOWS:
+        if not done and len(h) == MIN_WINDOWS:
             m = _separating_windows(f, window_s, known_lines)
             if m > 1 and t_first - t_step + MIN_WINDOWS * m * window_s <= rule.max_dwell_s:
                 starts, window_s = starts[::m], m * window_s
@@ -762,7 +597,7 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
                     play(sine.dwell(rest))
                 continue
         if done or (len(h) >= MIN_WINDOWS and sine.time + window_s - t_step > rule.max_dwell_s * (1 + 1e-12)):
-            return starts, first, h[first:].mean(axis=0), uncertainty, drift, done, lines, none
+            return starts, first, h[first:].mean(axis=0), uncertainty, drift, done, lines
         starts.append(sine.n_samples)
         play(sine.dwell(window_s))
 

@@ -168,9 +168,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         ``step_drift`` [-] (see :mod:`harness.stepped`), ``step_settled`` (bool),
         ``step_dwell_s`` [s], ``step_communication_step_s`` [s] (nan where exact); per step
         (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
-        the fundamental, nan-padded; per step (n_f,): ``step_transient_hz`` [Hz] and
-        ``step_transient_decay_1_s`` [1/s], the decaying sinusoid fitted beside the fundamental
-        of a step judged by its transient's decay, nan elsewhere; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
+        the fundamental, nan-padded; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
         a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
         [rad] over the run (simulated: from the FMU's outputs at every sample, transients
         included; exact: the steady-state amplitudes at the steps), and whether the stroke
@@ -341,16 +339,14 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     ex = steps.excitation
     outputs = dict(zip(RECORDED, steps.outputs))
     y = np.vstack([outputs[f"payload_{o}"] for o in AXES])
-    est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices, steps.lines_hz,
-                           steps.transient)
+    est = stepped_sine_frf(ex.time, ex.displacement, y, steps.step_frequency, steps.measure_slices, steps.lines_hz)
     coherence = np.full(est.H.shape, np.nan)  # not defined for a fitted fundamental
     return _Measured(est.frequency, est.H, coherence, outputs, float(ex.time[-1]), _recorded_envelope(outputs),
                      per_step={
         "step_uncertainty": steps.uncertainty, "step_drift": steps.drift,
         "step_settled": steps.settled, "step_dwell_s": steps.dwell_s,
         "step_communication_step_s": steps.interval_s,
-        "step_lines_hz": steps.lines_hz.T, "step_transient_hz": steps.transient[:, 0],
-        "step_transient_decay_1_s": steps.transient[:, 1]}, communication_step_s=float(steps.interval_s.min()))
+        "step_lines_hz": steps.lines_hz.T}, communication_step_s=float(steps.interval_s.min()))
 
 
 def _run_linear(case: Case, s: SweepSettings) -> _Measured:
@@ -385,8 +381,7 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                       "particle_overlap_max": zero}, 0.0, envelope,
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
                                "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n),
-                               "step_communication_step_s": np.full(n, np.nan), "step_lines_hz": np.full((RINGING_LINES, n), np.nan),
-                               "step_transient_hz": np.full(n, np.nan), "step_transient_decay_1_s": np.full(n, np.nan)},
+                               "step_communication_step_s": np.full(n, np.nan), "step_lines_hz": np.full((RINGING_LINES, n), np.nan)},
                      exact=True)
 
 

@@ -10,7 +10,7 @@ driven: a discrete state-space model (bilinear at the communication step) behind
 transmissibility (python-control). Rules compared: one window after the least settle
 (fixed dwell, tolerance 0), the preset's rule, and its tolerance halved. Then, for the
 preset's rule at the smallest zeta, each step: its dwell, whether it settled, the lines
-and the transient fitted, and its error.
+fitted and its error.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def main():
         for name, s in rules.items():
             rec = measure_stepped(z_advance(rm, h), [0.0], steps, h, PAPER.amplitude_m, s.dwell_rule(), [0])
             est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
-                                   steps, rec.measure_slices, rec.lines_hz, rec.transient)
+                                   steps, rec.measure_slices, rec.lines_hz)
             measured = est.H[0] * np.exp(2j * np.pi * steps * h)  # undo the one-sample lag
             err = np.abs(measured / exact - 1.0)
             k = int(err.argmax())
@@ -85,12 +85,11 @@ def main():
                 per_step = (rec, err)
     rec, err = per_step
     print(f"\nPer step, the preset's rule at zeta = {min(ZETAS):.4g}:\n")
-    print("| step [Hz] | dwell [s] | settled | lines [Hz] | transient [Hz, 1/s] | error |")
-    print("|---|---|---|---|---|---|")
-    for f, dwell, settled, lines, tr, e in zip(steps, rec.dwell_s, rec.settled, rec.lines_hz, rec.transient, err):
+    print("| step [Hz] | dwell [s] | settled | lines [Hz] | error |")
+    print("|---|---|---|---|---|")
+    for f, dwell, settled, lines, e in zip(steps, rec.dwell_s, rec.settled, rec.lines_hz, err):
         found = ", ".join(f"{x:.2f}" for x in lines[np.isfinite(lines)]) or "-"
-        decay = f"{tr[0]:.2f}, {tr[1]:.3g}" if np.isfinite(tr).all() else "-"
-        print(f"| {f:g} | {dwell:.2f} | {'yes' if settled else 'no'} | {found} | {decay} | {100 * e:.2g} % |")
+        print(f"| {f:g} | {dwell:.2f} | {'yes' if settled else 'no'} | {found} | {100 * e:.2g} % |")
 
 
 if __name__ == "__main__":

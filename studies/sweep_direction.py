@@ -50,7 +50,7 @@ def path(args, frequencies):
     rec = measure_stepped(lambda u, h: sim.drive_axis(h, col, u), np.zeros(6), f,
                           lambda g: s.communication_step(parameters, g), s.amplitude(axis), rule, judged)
     t, x, y = rec.excitation.time, rec.excitation.displacement, rec.outputs[col]
-    est = stepped_sine_frf(t, x, y, rec.step_frequency, rec.measure_slices, rec.lines_hz, rec.transient)
+    est = stepped_sine_frf(t, x, y, rec.step_frequency, rec.measure_slices, rec.lines_hz)
     order = np.argsort(rec.measure_slices[:, 0], kind="stable")  # run order
     # the time at the last frequency: from the start of its first step (its settle included)
     first = order[list(rec.step_frequency[order]).index(f[-1])]

@@ -237,24 +237,6 @@ def test_a_fitted_line_keeps_a_ringing_mode_out_of_the_fundamental():
         frf.fundamental(t, x, 42.0, lines=[42.0])
 
 
-def test_a_fitted_transient_keeps_a_decaying_mode_beside_the_fundamental_out():
-    """A 30 Hz fundamental and a mode's free decay at 30.2 Hz (rate 2 /s, as at a resonant step
-    of a lightly damped mode), over 0.5 s: a line 0.1 cycles away cannot be fitted, the
-    fundamental alone absorbs the decay; fitted with it as a transient, the phasor is exact."""
-    t = 2.0 + np.arange(0, 0.5, 2e-5)
-    x = (1.5 * np.sin(2 * np.pi * 30.0 * t + 0.3) + 0.7 * np.exp(-2.0 * (t - t[0]))
-         * np.sin(2 * np.pi * 30.2 * t + 1.1) + 0.05)
-    alone, _ = frf.fundamental(t, x, 30.0)
-    fitted, residual = frf.fundamental(t, x, 30.0, transient=(30.2, 2.0))
-    expected = 1.5 * np.exp(0.3j)
-    assert abs(alone / expected - 1) > 0.05, "the decay leaks into the fundamental fitted alone"
-    assert_close(fitted, expected, rtol=1e-9, quantity="fundamental fitted with the transient")
-    assert residual < 1e-9, "a sinusoid, a decaying one and an offset are fitted exactly"
-    assert frf.fundamental(t, x, 30.0, transient=(np.nan, np.nan))[0] == alone, "nan fits none"
-    with pytest.raises(ValueError, match="transient"):
-        frf.fundamental(t, x, 30.0, transient=(30.2, -1.0))
-
-
 def test_ringing_lines_finds_the_ringing_modes_and_stops_at_one_too_close():
     """A decaying 28.3 Hz line (decay time 3.4 s) beside a 42 Hz fundamental and weaker noise, 1 s
     of record, and a weaker 99.3 Hz one: both are located to a small fraction of the record's

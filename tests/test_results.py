@@ -122,8 +122,7 @@ def test_one_frequency_writes_everything_but_uff58(tmp_path):
                    "coherence": np.full((6, 1), np.nan), "dissipated_energy_j": c.fill,
                    "max_kinetic_energy_j": 0.0, "wall_time_s": 1.0, "simulated_s": 5.0, "nperseg": 0,
                    "nfft": 0, "host": 1, "step_uncertainty": 0.01 * one, "step_drift": 0.01 * one,
-                   "step_settled": one.astype(bool), "step_dwell_s": one, "step_communication_step_s": one, "step_lines_hz": np.full((2, one.size), np.nan),
-                   "step_transient_hz": one * np.nan, "step_transient_decay_1_s": one * np.nan}
+                   "step_settled": one.astype(bool), "step_dwell_s": one, "step_communication_step_s": one, "step_lines_hz": np.full((2, one.size), np.nan)}
                for c in cases(s)}
     ds = assemble(results, s)
     paths = write_all(ds, tmp_path)
@@ -287,8 +286,7 @@ def test_cases_with_their_own_steps(tmp_path):
                       "max_kinetic_energy_j": 0.0, "wall_time_s": 1.0, "simulated_s": 5.0, "nperseg": 0,
                       "nfft": 0, "host": 1, "step_uncertainty": np.full(n, 0.01),
                       "step_drift": np.full(n, 0.01),
-                      "step_settled": f != 28.0, "step_dwell_s": np.ones(n), "step_communication_step_s": np.ones(n), "step_lines_hz": np.full((2, n), np.nan),
-                      "step_transient_hz": np.full(n, np.nan), "step_transient_decay_1_s": np.full(n, np.nan)}
+                      "step_settled": f != 28.0, "step_dwell_s": np.ones(n), "step_communication_step_s": np.ones(n), "step_lines_hz": np.full((2, n), np.nan)}
     ds = assemble(results, s)
     np.testing.assert_array_equal(ds["frequency"].values, [5.0, 28.0, 29.9, 30.0, 30.1, 300.0])
     z = ds["H"].sel(input="z", output="z")

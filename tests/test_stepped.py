@@ -13,7 +13,6 @@ from harness.frf import stepped_sine_frf
 from harness.stepped import (
     DwellRule,
     PeakRefinement,
-    decay_fit,
     measure_stepped,
     refined_frequencies,
     stepped_sine,
@@ -70,7 +69,7 @@ def run(rule, noise=0.0, zeta=ZETA, steps=STEPS):
     system = sdof_system(zeta)
     rec = measure_stepped(advancer(system, noise), [0.0], steps, DT, 1e-4, rule, [0])
     est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
-                           rec.step_frequency, rec.measure_slices, rec.lines_hz, rec.transient)
+                           rec.step_frequency, rec.measure_slices, rec.lines_hz)
     return rec, est.H[0] / exact_response(system, rec.step_frequency) - 1.0
 
 
@@ -186,7 +185,7 @@ def test_a_downward_run_reaches_the_same_steady_state_on_a_linear_system():
     assert rec.settled.all() and np.abs(err).max() < 0.01, f"relative error of H per step: {np.round(err, 4)}"
     assert np.argmin(rec.measure_slices[:, 0]) == STEPS.size - 1, "the highest step is run first"
     up, _ = run(rule(0.005))
-    assert not np.array_equal(rec.drift, up.drift), "the other path reaches it otherwise"
+    assert not np.array_equal(rec.windows, up.windows), "the other path dwells otherwise"
 
 
 def test_a_sample_interval_per_step_gives_each_step_its_own_steady_state():
@@ -227,7 +226,7 @@ def test_a_sample_interval_per_step_gives_each_step_its_own_steady_state():
     glide = t[rec.measure_slices[k29, 1]:rec.measure_slices[k30, 0]]
     assert_close(np.diff(glide), 1e-4, atol=1e-12, quantity="glide into 30 Hz and its settle dwell")
     est = stepped_sine_frf(t, rec.excitation.displacement, rec.outputs, rec.step_frequency,
-                           rec.measure_slices, rec.lines_hz, rec.transient)
+                           rec.measure_slices, rec.lines_hz)
     exact = np.array([exact_response(systems[h], [f], h)[0] for f, h in zip(rec.step_frequency, expected)])
     err = est.H[0] / exact - 1.0
     assert rec.settled.all() and np.abs(err).max() < 0.01, f"relative error of H per step: {np.round(err, 4)}"
@@ -263,14 +262,12 @@ def test_off_resonance_steps_fit_the_ringing_mode_and_end_at_the_least_dwell():
 
 
 def test_a_step_beside_a_known_line_measures_in_windows_that_separate_it(monkeypatch):
-    """The fallback where a step's transient's decay does not settle it (here switched off):
-    zeta = 1/600, steps run 45, 60, 33 Hz: at 33 Hz the 30 Hz mode (found ringing at 60 Hz)
+    """zeta = 1/600, steps run 45, 60, 33 Hz: at 33 Hz the 30 Hz mode (found ringing at 60 Hz)
     is 3 Hz away, closer than half a cycle per 0.12 s window, so it cannot be fitted there and
-    the step does not settle in its longest dwell. After DECAY_WINDOWS windows the step
-    measures in windows long enough to fit the line (those so far merged into them): it
-    settles in under 30 % of the longest dwell, within 0.1 % of the exact steady state.
-    Without the longer windows it runs to the longest dwell, unsettled, 1 % off."""
-    monkeypatch.setattr("harness.stepped.decay_fit", lambda h, window_s, f, near_hz: (np.full(2, np.nan), np.nan))
+    the step does not settle in its longest dwell. After the least four windows the step
+    measures in windows long enough to fit the line (the four merged into them): it settles
+    in under 30 % of the longest dwell, within 0.1 % of the exact steady state. Without
+    the longer windows it runs to the longest dwell, unsettled, 1 % off."""
     steps = np.array([45.0, 60.0, 33.0])
     rec, err = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
     at = rec.step_frequency == 33.0
@@ -285,27 +282,6 @@ def test_a_step_beside_a_known_line_measures_in_windows_that_separate_it(monkeyp
     assert np.isnan(short.lines_hz[at, 0]).all()
     others = ~at
     np.testing.assert_array_equal(rec.measure_slices[others], short.measure_slices[others])
-
-
-def test_resonant_steps_are_judged_by_their_transients_decay(monkeypatch):
-    """zeta = 1/600, steps 26-33 Hz about the 30 Hz mode (decay time 3.2 s, longer than
-    the longest dwell of 4 s): its free decay rings within half a cycle per window of each
-    step, so it cannot be fitted as a line, and the window estimates drift for seconds. The
-    windows' geometric approach to the steady state gives the mode's frequency and decay
-    rate (its damped frequency and zeta omega), and each step, the decaying mode fitted
-    beside its fundamental, settles in under 1.2 s within 0.1 % of the exact steady state.
-    Without that judgement four of the five run to the longest dwell, one of them 7 % off."""
-    steps = np.array([26.0, 29.5, 30.5, 31.0, 33.0])
-    rec, err = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
-    assert_close(rec.transient[:, 0], F_N * np.sqrt(1 - (1 / 600) ** 2), atol=0.01,
-                 quantity="transient frequency [Hz]")
-    assert_close(rec.transient[:, 1], 2 * np.pi * F_N / 600, rtol=0.03, quantity="transient decay rate [1/s]")
-    assert rec.settled.all() and rec.dwell_s.max() < 1.2, f"dwell {np.round(rec.dwell_s, 2)} s"
-    assert np.abs(err).max() < 1e-3, f"relative error of H per step: {np.round(err, 5)}"
-    monkeypatch.setattr("harness.stepped.decay_fit", lambda h, window_s, f, near_hz: (np.full(2, np.nan), np.nan))
-    plain, err_plain = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
-    assert (~plain.settled).sum() == 4 and np.isnan(plain.transient).all()
-    assert np.abs(err_plain).max() > 0.05
 
 
 def test_longest_dwell_ends_an_unsettled_step():
@@ -334,22 +310,6 @@ def test_window_statistics():
     assert uncertainty == pytest.approx(np.std([2.0, 4.0], ddof=1) / np.sqrt(2) / 3.0)
     _, uncertainty, drift = window_statistics(np.array([[1.0]]))
     assert np.isnan(uncertainty) and np.isnan(drift)
-
-
-def test_decay_fit_finds_the_transient_of_geometric_windows():
-    """Windows of 0.1 s at 30 Hz seeing a steady value and a mode's free decay at 30.6 Hz, rate
-    3 /s, in two outputs: H_k = A + C z^k with z = exp((-3 + 2 pi i 0.6) 0.1 s). The fit finds
-    the mode's frequency and rate and a steady value without scatter; windows that grow, or
-    do not change, show no decaying transient."""
-    k = np.arange(6)[:, None]
-    z = np.exp((-3.0 + 2j * np.pi * 0.6) * 0.1)
-    h = np.array([2.0 + 1j, -0.5j]) + np.array([0.8, 0.3 - 0.1j]) * z ** k
-    transient, spread = decay_fit(h, 0.1, 30.0, 30.7)
-    assert_close(transient, [30.6, 3.0], rtol=1e-9, quantity="transient (frequency, rate)")
-    assert spread < 1e-9, "a steady value and one decay are fitted exactly"
-    for still in (np.array([2.0 + 1j]) + 0.1 * 1.2 ** k, np.ones((6, 1)) + 0j):
-        transient, spread = decay_fit(still, 0.1, 30.0, 30.0)
-        assert np.isnan(transient).all() and np.isnan(spread)
 
 
 # ------------------------------------------------------------------------ validation
