@@ -5,7 +5,9 @@ slave method into fmi2Fatal and, on the way, releases its references to the slav
 instance and log queue without forgetting them; fmi2FreeInstance then releases them again,
 one release more than the wrapper owns. A master that frees an instance after a refused call
 (as a master should) thus frees live objects: measured with fmpy, the second refused
-initialisation followed by fmi2FreeInstance ends the host with a segmentation fault.
+initialisation followed by fmi2FreeInstance ends the host (a segmentation fault, or glibc's
+"corrupted double-linked list"); fmi2Reset after a refused call releases the instance and its
+log queue a second time as well (read in the wrapper's source, not measured).
 :func:`refuse` gives the wrapper, before raising, the reference it will release once too
 often, so that a refused instance can be freed, or left, safely; a refused instance that is
 never freed stays in memory until the host exits.
