@@ -26,7 +26,7 @@ from mgsp_core.interface import unit_of
 
 SLAVE = Path(__file__).resolve().parent / "mgsp_isolator_fmu.py"
 #: the slaves' safe refusal of an FMI call, carried in every FMU's resources
-REFUSAL = SLAVE.with_name("mgsp_fmi_refusal.py")
+GUARD = SLAVE.with_name("mgsp_wrapper_guard.py")
 
 #: distributions the FMU imports at run time, found by running it with particles in an
 #: environment without them: numpy; scipy (modal reduction and packing, at initialisation);
@@ -113,7 +113,7 @@ def build(out_dir: Path, self_contained: bool = False) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         pkg = Path(tmp) / "mgsp_core"
         shutil.copytree(Path(mgsp_core.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
-        raw = FmuBuilder.build_FMU(SLAVE, dest=Path(tmp) / "raw", project_files=[pkg, REFUSAL],
+        raw = FmuBuilder.build_FMU(SLAVE, dest=Path(tmp) / "raw", project_files=[pkg, GUARD],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                    needsExecutionTool=False)
         target = out_dir / "MGSP.fmu"

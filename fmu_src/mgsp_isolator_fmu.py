@@ -137,8 +137,8 @@ if _START_PROBLEM:
     raise ImportError(_START_PROBLEM)
 
 import numpy as np  # noqa: E402
-from mgsp_fmi_refusal import refuse  # noqa: E402
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String  # noqa: E402
+from mgsp_wrapper_guard import RefusingSlave, refuse  # noqa: E402
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real, String  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 
@@ -158,7 +158,7 @@ from mgsp_core.interface import (  # noqa: E402
 _OUT = PAYLOAD_OUTPUTS + REACTION_OUTPUTS
 
 
-class MGSP(Fmi2Slave):
+class MGSP(RefusingSlave):
     """Particle-damped modified Gough-Stewart vibration isolator (FEM + DEM)."""
 
     author = "MGSP team"
@@ -254,6 +254,8 @@ class MGSP(Fmi2Slave):
 
     def _set_fmu_state(self, state):
         state = dict(state)
+        if "__refused__" in state:
+            refuse(self, f"fmi2SetFMUstate refused: {state['__refused__']}")
         sim_state = state.pop("__sim__", None)
         super()._set_fmu_state(state)
         if sim_state is not None:
@@ -276,12 +278,18 @@ class MGSP(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes):
-        n = int.from_bytes(data[:8], "little")
-        head = json.loads(data[8:8 + n].decode())
-        state = head["vars"]
-        if head["sim"]:
-            with np.load(io.BytesIO(data[8 + n:]), allow_pickle=False) as z:
-                state["__sim__"] = {k: z[k].copy() for k in z.files}
-        else:
-            state["__sim__"] = None
+        """The state serialised by :meth:`_fmu_state_to_bytes`; bytes that are not one give a
+        state that :meth:`_set_fmu_state` refuses (the wrapper calls this on the class, where
+        an exception could not be refused safely)."""
+        try:
+            n = int.from_bytes(data[:8], "little")
+            head = json.loads(data[8:8 + n].decode())
+            state = head["vars"]
+            if head["sim"]:
+                with np.load(io.BytesIO(data[8 + n:]), allow_pickle=False) as z:
+                    state["__sim__"] = {k: z[k].copy() for k in z.files}
+            else:
+                state["__sim__"] = None
+        except Exception as exc:  # noqa: BLE001
+            return {"__refused__": f"not a serialised MGSP state ({type(exc).__name__}: {exc})"}
         return state

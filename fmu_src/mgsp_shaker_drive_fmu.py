@@ -9,15 +9,15 @@ The module name is unique to this FMU (pythonfmu slaves share the host's interpr
 
 import math
 
-from mgsp_fmi_refusal import refuse
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from mgsp_wrapper_guard import RefusingSlave, refuse
+from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 
 _PARAMETERS = {"amplitude_x": 0.0, "amplitude_y": 0.0, "amplitude_z": 20.0, "frequency": 30.0,
                "ramp_time": 0.2}
 
 
-class ShakerDrive(Fmi2Slave):
+class ShakerDrive(RefusingSlave):
     """A shaker's sine drive force [N]."""
 
     author = "MGSP team"

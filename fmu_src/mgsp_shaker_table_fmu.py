@@ -15,8 +15,8 @@ import json
 from pathlib import Path
 
 import numpy as np
-from mgsp_fmi_refusal import refuse
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from mgsp_wrapper_guard import RefusingSlave, refuse
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
@@ -26,7 +26,7 @@ _DRIVE = ("drive_fx", "drive_fy", "drive_fz")
 _MOTION = tuple(f"interface_{k}{a}" for k in ("", "v", "a") for a in _AXES)
 
 
-class ShakerTable(Fmi2Slave):
+class ShakerTable(RefusingSlave):
     """A rigid shaker table on its suspension, six modes, driven by a shaker and an isolator."""
 
     author = "MGSP team"

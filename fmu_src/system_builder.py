@@ -14,7 +14,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from fmu_src.builder import REFUSAL, complete_model_description
+from fmu_src.builder import GUARD, complete_model_description
 from mgsp_core.structure.table import ShakerTable, table_modes
 
 __all__ = ["build_drive", "build_table"]
@@ -42,7 +42,7 @@ def _build(slave: Path, out_dir: Path, name: str, unit_of, project_files=()) -> 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        raw = FmuBuilder.build_FMU(slave, dest=Path(tmp) / "raw", project_files=[REFUSAL, *project_files],
+        raw = FmuBuilder.build_FMU(slave, dest=Path(tmp) / "raw", project_files=[GUARD, *project_files],
                                    needsExecutionTool=False)
         target = out_dir / f"{name}.fmu"
         partial = target.with_suffix(".fmu.tmp")

@@ -217,42 +217,63 @@ def test_invalid_parameter_refused_at_initialisation(fmu, md, unzip, capsys):
     assert "fill_fraction = 1.5" in out and "[0, 0.95]" in out
 
 
-_REFUSE_AND_FREE = """
+_REFUSING_HOST = """
 import gc, sys
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
-unzip, md = sys.argv[1], read_model_description(sys.argv[1])
+unzip, keep, md = sys.argv[1], sys.argv[2] == "keep", read_model_description(sys.argv[1])
 vr = {v.name: v.valueReference for v in md.modelVariables}
-for k in range(3):
+misuses = () if keep else (lambda s: s.setReal([vr["contact_count"]], [1.0]),  # an Integer
+                           lambda s: s.setFMUstate(s.deSerializeFMUstate(b"not a state")))
+for k, misuse in enumerate([None] * 3 + list(misuses)):
     s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName=f"refused{k}")
     s.instantiate()
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
-    s.setReal([vr["fill_fraction"]], [1.5])
     try:
+        if misuse is None:
+            s.setReal([vr["fill_fraction"]], [1.5])
         s.exitInitializationMode()
+        if misuse is not None:
+            misuse(s)
     except FMICallException as exc:
         print("status", exc.status)
-    s.freeInstance()
+    if not keep:  # else the instance, never freed, keeps the binary loaded (fmpy's FMU2Slave goes)
+        s.freeInstance()
 gc.collect()
-cls = sys.modules["mgsp_isolator_fmu"].MGSP
-print("instances", sum(type(o) is cls for o in gc.get_objects()))
-print("unowned references", sys.getrefcount(cls) - 1 - len(gc.get_referrers(cls)))
+if not keep:
+    cls = sys.modules["mgsp_isolator_fmu"].MGSP
+    print("instances", sum(type(o) is cls for o in gc.get_objects()))
+    print("unowned references", sys.getrefcount(cls) - 1 - len(gc.get_referrers(cls)))
 """
+
+
+def test_a_host_that_keeps_the_binary_loaded_exits_cleanly(unzip):
+    """A Python host that exits with the FMU's binary still loaded (here: three refused
+    instances never freed) exits cleanly, 16 times over: without mgsp_wrapper_guard's reset at
+    the interpreter's exit, pythonfmu's static state is released twice at exit, and 3 of 24
+    such exits ended in glibc's "corrupted double-linked list" (so this test would pass by
+    chance with a probability of about 0.12)."""
+    for run in range(16):
+        proc = subprocess.run([sys.executable, "-c", _REFUSING_HOST, str(unzip), "keep"], capture_output=True,
+                              text=True, timeout=600)
+        assert proc.returncode == 0 and proc.stdout.count("status 4") == 3, \
+            f"exit {run}: the host ended with {proc.returncode}: {proc.stderr[-2000:]}"
 
 
 def test_refused_instances_are_freed_safely(unzip):
     """A master that frees each instance after its refused initialisation (three times over,
-    in a process of its own) goes on, and every refused instance is released exactly once:
-    pythonfmu's wrapper releases the slave's objects once too often after an exception, which
-    without the slave's compensation (mgsp_fmi_refusal) ends this host at the second free."""
-    proc = subprocess.run([sys.executable, "-c", _REFUSE_AND_FREE, str(unzip)], capture_output=True,
+    in a process of its own), after a setReal of an Integer variable and after a state that is
+    not one, goes on, and every refused instance is released exactly once: pythonfmu's wrapper
+    releases the slave's objects once too often after an exception, which without the slave's
+    compensation (mgsp_wrapper_guard) ends this host at the second free."""
+    proc = subprocess.run([sys.executable, "-c", _REFUSING_HOST, str(unzip), "free"], capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, f"the host ended with {proc.returncode}: {proc.stderr[-2000:]}"
     lines = proc.stdout.split("\n")
-    assert lines.count("status 4") == 3, proc.stdout  # fmi2Fatal: pythonfmu's status for an exception
+    assert lines.count("status 4") == 5, proc.stdout  # fmi2Fatal: pythonfmu's status for an exception
     assert "instances 0" in lines, proc.stdout
     assert "unowned references 0" in lines, proc.stdout
 
