@@ -407,6 +407,10 @@ class SweepSettings:
             # the dwell rule fits each step's ringing lines, in longer windows beside a known
             # line (harness.stepped)
             d["step_line"] = "largest, longer windows beside a known line"
+        if set(self.grid.get("seed", ())) | {self.parameters.get("seed", 0)} != {0}:
+            # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
+            # its cases computed before are not reused (seed 0's are, unchanged)
+            d["particle_count"] = "seed 0's column"
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))

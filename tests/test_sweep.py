@@ -151,6 +151,12 @@ def test_overrides_toml_then_command_line(tmp_path, capsys):
 def test_digest_ignores_grid_but_not_physics():
     assert dataclasses.replace(TINY, fills=(0.0, 0.5)).digest() == TINY.digest()
     assert dataclasses.replace(TINY, amplitude_m=2e-5).digest() != TINY.digest()
+    # a seed other than 0 has held seed 0's particle count since 88625ba: its settings' key
+    # names that, so that its cases computed before are recomputed; seed 0's key is as it was
+    for seeded in (dataclasses.replace(TINY, grid={"seed": (0, 1)}),
+                   dataclasses.replace(TINY, parameters={**TINY.parameters, "seed": 2})):
+        assert seeded.excitation_key()["particle_count"] == "seed 0's column"
+    assert "particle_count" not in dataclasses.replace(TINY, grid={"seed": (0,)}).excitation_key()
 
 
 # ---------------------------------------------------------------- through the FMU
