@@ -25,7 +25,8 @@ from xml.etree import ElementTree as ET
 from mgsp_core.interface import unit_of
 
 SLAVE = Path(__file__).resolve().parent / "mgsp_isolator_fmu.py"
-#: the slaves' safe refusal of an FMI call, carried in every FMU's resources
+#: the slaves' base class, which keeps pythonfmu's wrapper from taking a host down, carried in
+#: every FMU's resources
 GUARD = SLAVE.with_name("mgsp_wrapper_guard.py")
 
 #: distributions the FMU imports at run time, found by running it with particles in an

@@ -223,10 +223,7 @@ class MGSP(RefusingSlave):
         from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 
         self._input_error = StepRefused
-        try:
-            self._sim = CoupledSimulator(self._design())
-        except Exception as exc:
-            refuse(self, f"MGSP initialisation refused: {exc}")
+        self._sim = CoupledSimulator(self._design())  # an invalid design is refused (RefusingSlave)
         self._out[:] = self._sim.out
 
     def do_step(self, current_time, step_size):
