@@ -15,6 +15,7 @@ input.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -24,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mgsp_core.config import STANDARD_GRAVITY_M_S2
+from mgsp_core.config import MIN_REPRESENTATIVE_CELLS, STANDARD_GRAVITY_M_S2
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS, design_from_parameters
 from mgsp_core.validation import (
     InputError,
@@ -74,6 +75,15 @@ STEP_FH = 2e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
+#: an input moves every cell alike (:meth:`SweepSettings.alike`) when the cells' steady motion
+#: spreads by at most this of the largest cell motion [-]
+#: (:func:`mgsp_core.coupled.kinematics.motion_spread`), over ALIKE_FREQUENCIES_HZ with the modes
+#: damped at least at ALIKE_DAMPING, about what the particles give (a peak of 25). The default
+#: design: X and Y 0.017, Z 0.0034; thetaX 0.88, thetaY 0.88, thetaZ 1.0 (undamped, ζ = 1/600:
+#: 0.054, 0.016 and 0.87-1.0)
+ALIKE_BOUND = 0.05
+ALIKE_DAMPING = 0.02
+ALIKE_FREQUENCIES_HZ = tuple(np.geomspace(1.0, 1000.0, 601))
 
 
 @dataclass(frozen=True)
@@ -177,6 +187,13 @@ class SweepSettings:
         FMU parameters held fixed in every case (see :data:`FMU_PARAMETERS`).
     grid : dict of str -> tuple
         Further FMU parameters swept (each value list adds a dimension to the results).
+    alike_cells : int
+        Representative cells of a case with particles whose input moves every cell alike
+        (:meth:`alike`: a translation of the isotropic design), where the case's own
+        `representative_cells` is larger or 0 (every cell): such an input needs only the
+        cells that match the bed's mass and inertia (at least
+        :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS`); 0 = every case keeps its own.
+        Results record each case's count (``representative_cells``).
     jobs : int
         Local worker processes.
     """
@@ -209,6 +226,7 @@ class SweepSettings:
     n_segments: int = 8
     parameters: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)
+    alike_cells: int = 0
     jobs: int = 2
 
     # ------------------------------------------------------------ validation
@@ -241,6 +259,9 @@ class SweepSettings:
         if len(set(levels)) != len(levels):
             fail("levels", levels, "must not repeat a value")
         check_choice("estimator", self.estimator, ESTIMATORS)
+        if 0 < self.alike_cells < MIN_REPRESENTATIVE_CELLS:
+            fail("alike_cells", self.alike_cells, f"must be 0 (off) or >= {MIN_REPRESENTATIVE_CELLS} (mass "
+                                                  f"and inertia matching needs them)")
         if not self.f_end > self.f_start:
             fail("f_end", self.f_end, f"must exceed f_start = {self.f_start:g} Hz")
         nyquist = 0.5 / self.output_interval_s
@@ -411,6 +432,11 @@ class SweepSettings:
             # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
             # its cases computed before are not reused (seed 0's are, unchanged)
             d["particle_count"] = "seed 0's column"
+        if d["alike_cells"] == 0:  # the key of the settings before the field existed
+            d.pop("alike_cells")
+        else:
+            d["alike_rule"] = [ALIKE_BOUND, ALIKE_DAMPING, ALIKE_FREQUENCIES_HZ[0], ALIKE_FREQUENCIES_HZ[-1],
+                               len(ALIKE_FREQUENCIES_HZ)]
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
@@ -434,6 +460,23 @@ class SweepSettings:
             return h
         dt = auto_dem_time_step(parameters)
         return h if dt >= h else math.floor(h / dt + 1e-9) * dt
+
+    def alike(self, parameters: dict, axis: str) -> bool:
+        """Whether a base input along `axis` moves every cell of the design of these FMU
+        parameter values alike (within :data:`ALIKE_BOUND`)."""
+        structural = {k: v for k, v in parameters.items() if k != "fill_fraction"}
+        return _alike(json.dumps(structural, sort_keys=True), axis)
+
+    def case_parameters(self, parameters: dict, axis: str) -> dict:
+        """The FMU parameter values of a case on input `axis`: `parameters` with the
+        representative cells lowered to `alike_cells` where the input moves every cell alike
+        and the case has particles and more cells."""
+        if self.alike_cells == 0 or parameters.get("fill_fraction", 0.0) <= 0.0:
+            return parameters
+        own = fmu_design(parameters).particles.representative_cells
+        if 0 < own <= self.alike_cells or not self.alike(parameters, axis):
+            return parameters
+        return {**parameters, "representative_cells": self.alike_cells}
 
     def digest(self) -> str:
         """Short hash of :meth:`excitation_key` (cases computed under other settings are not reused)."""
@@ -459,6 +502,7 @@ _FIELD_CHECKS = {
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
     "step_fh": lambda name, v: check_range(name, v, 0.0, 0.5, lo_open=True, hi_open=True),  # below Nyquist
     "n_segments": lambda name, v: check_integer(name, v, 1),
+    "alike_cells": lambda name, v: check_integer(name, v, 0),
     "step_runs": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),
 }
@@ -476,6 +520,15 @@ def fmu_design(parameters: dict):
     :class:`~mgsp_core.validation.InputError` names a bad one."""
     values = dict(parameters)
     return design_from_parameters(values, values.pop(CONFIG_FILE, ""))
+
+
+@functools.lru_cache(maxsize=64)
+def _alike(parameters_json: str, axis: str) -> bool:
+    """:meth:`SweepSettings.alike` of the FMU parameter values in JSON (cached)."""
+    from mgsp_core.coupled.kinematics import motion_spread
+
+    design = fmu_design(json.loads(parameters_json))
+    return motion_spread(design, axis, ALIKE_FREQUENCIES_HZ, ALIKE_DAMPING) <= ALIKE_BOUND
 
 
 def auto_dem_time_step(parameters: dict) -> float:
@@ -546,6 +599,9 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: 2e9 Pa, not the quick preset's 6e7 Pa: shaken beds at 2e9 Pa dissipate within about 5 %
 #: of 2e10 Pa, at 6e7 Pa up to about 20 % off, and the Z/Z peak at 75 % fill moves +14 %
 #: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
+#: A translation moves every cell alike (:data:`ALIKE_BOUND`), so its cases need only the 7
+#: cells that match the bed's mass and inertia (`alike_cells`; since 2026-12-22, half the DEM
+#: of 14; measured on whole cases in docs/studies/speed-levers.md, Fifteenth session).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
@@ -556,7 +612,7 @@ PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],
                       amplitude_m=PRESET_AMPLITUDE_M, amplitude_rad=PRESET_AMPLITUDE_RAD,
-                      parameters={"representative_cells": 14})
+                      parameters={"representative_cells": 14}, alike_cells=7)
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

@@ -58,7 +58,7 @@ UFF58_ONE_POINT_NOTE = ("UFF58: not written, the frequency axis has one point (p
 
 
 #: units of the per-case results, by their names' last part
-_UNITS = {"j": "J", "s": "s", "m": "m", "rad": "rad", "strain": "1", "ratio": "1"}
+_UNITS = {"j": "J", "s": "s", "m": "m", "rad": "rad", "strain": "1", "ratio": "1", "cells": "1"}
 
 
 def assemble(results: dict, settings: SweepSettings):
@@ -87,7 +87,7 @@ def assemble(results: dict, settings: SweepSettings):
     per_case = {k: np.full(shape_case, np.nan) for k in
                 ("dissipated_energy_j", "max_kinetic_energy_j", "wall_time_s", "simulated_s", "communication_step_s",
                  "max_stroke_m", "max_flexure_rotation_rad", "max_flexure_strain", "max_payload_rotation_rad",
-                 "max_overlap_ratio")}
+                 "max_overlap_ratio", "representative_cells")}
     within = np.ones(shape_case, dtype=bool)
     per_step = {k: np.full(shape_case + [freq.size], np.nan) for k in
                 (("step_uncertainty", "step_drift", "step_dwell_s", "step_communication_step_s") if stepped else ())}
@@ -661,6 +661,7 @@ def write_all(ds, out_dir) -> dict:
             f"- Estimator: {ds.attrs['estimator']}.", f"- Rotational input: {ds.attrs['rotational_input']}.",
             f"- FMU parameters: {json.dumps(settings['parameters'])}"
             + (f"; grid {json.dumps(settings['grid'])}" if settings['grid'] else "") + ".",
+            *_cells_line(ds),
             f"- Case wall time: total {float(wall.sum()):.0f} s, longest {float(wall.max()):.0f} s "
             f"(per-case times in transmissibility.nc, variable wall_time_s)."]
     if not paths["uff58"]:
@@ -668,6 +669,20 @@ def write_all(ds, out_dir) -> dict:
     table.write_text("\n".join(text) + "\n")
     paths["table"] = table
     return paths
+
+
+def _cells_line(ds) -> list:
+    """The summary's line of the representative cells each input's cases simulated (none
+    without particles)."""
+    if "representative_cells" not in ds:
+        return []
+    per_input = []
+    for a in ds["input"].values:
+        counts = sorted({int(c) for c in np.ravel(ds["representative_cells"].sel(input=a).values)
+                         if np.isfinite(c)})
+        if counts:
+            per_input.append(f"{a} {', '.join(map(str, counts))}")
+    return [f"- Representative cells simulated per input: {'; '.join(per_input)}."] if per_input else []
 
 
 #: columns of the system CSV: name, (record, row) of :class:`harness.system.SystemRun`

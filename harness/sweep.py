@@ -76,7 +76,7 @@ class Case:
         p = dict(settings.parameters)
         p.update(dict(self.grid))
         p["fill_fraction"] = self.fill
-        return p
+        return settings.case_parameters(p, self.input)
 
 
 def cases(settings: SweepSettings) -> list[Case]:
@@ -164,7 +164,8 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         ``max_kinetic_energy_j`` [J]; ``max_overlap_ratio``, the largest contact overlap over
         the particle radius [-]; ``wall_time_s``, ``simulated_s`` [s]; ``communication_step_s``
         [s] (:meth:`SweepSettings.communication_step`, a stepped sine's shortest; nan where
-        exact); ``host`` pid; stepped only, per step (n_f,): ``step_uncertainty`` and
+        exact); ``host`` pid; ``representative_cells``, the cells simulated (nan without
+        particles; :meth:`SweepSettings.case_parameters`); stepped only, per step (n_f,): ``step_uncertainty`` and
         ``step_drift`` [-] (see :mod:`harness.stepped`), ``step_settled`` (bool),
         ``step_dwell_s`` [s], ``step_communication_step_s`` [s] (nan where exact); per step
         (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
@@ -194,8 +195,21 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         "max_overlap_ratio": float(np.max(m.outputs["particle_overlap_max"])),
         "wall_time_s": time.perf_counter() - t0, "simulated_s": m.simulated_s,
         "communication_step_s": m.communication_step_s,
-        "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact, **m.per_step,
+        "nperseg": m.nperseg, "nfft": m.nfft, "host": os.getpid(), "exact": m.exact,
+        "representative_cells": _cells(case, settings), **m.per_step,
     }
+
+
+def _cells(case: Case, s: SweepSettings) -> float:
+    """The representative cells the case simulated (nan without particles)."""
+    from harness.presets import fmu_design
+    from mgsp_core.particles.honeycomb import honeycomb_layout
+
+    design = fmu_design(case.parameters(s))
+    if design.particles.fill_fraction <= 0.0:
+        return float("nan")
+    every = honeycomb_layout(design.top_platform, design.geometry).n_cells
+    return float(min(design.particles.representative_cells or every, every))
 
 
 def merge_runs(parts: list) -> dict:

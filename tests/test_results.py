@@ -348,3 +348,23 @@ def test_modal_parameters_of_the_direct_peaks(tmp_path):
     assert "modal_damping_ratio" not in with_modal_parameters(uneven)
     stepped = bare.assign(step_settled=xr.ones_like(bare["frequency"], dtype=bool))
     assert "modal_damping_ratio" not in with_modal_parameters(stepped), "evenly spaced steps are no band"
+
+
+def test_summary_names_the_cells_each_input_simulated(settings, tmp_path):
+    """The cells a case simulated are a per-case variable and a line of summary.md, per input
+    over its cases with particles; results without them (earlier cases) give no line."""
+    results = {}
+    for c in cases(settings):
+        H = np.array([sdof(0.01) for _ in range(6)])
+        results[c] = {"frequency": F, "H": H, "coherence": np.full(H.shape, 0.999), "wall_time_s": 1.0,
+                      "nperseg": 1000, "nfft": 1024, "representative_cells": np.nan if c.fill == 0 else (7.0 if c.input in "xz" else 14.0)}
+    ds = assemble(results, settings)
+    assert float(ds["representative_cells"].sel(input="z", fill=0.5, seed=1)) == 7
+    assert np.isnan(ds["representative_cells"].sel(input="rz", fill=0.0)).all()
+    write_all(ds, tmp_path / "with")
+    assert ("- Representative cells simulated per input: x 7; z 7; rx 14; rz 14."
+            in (tmp_path / "with" / "summary.md").read_text())
+    for r in results.values():
+        del r["representative_cells"]
+    write_all(assemble(results, settings), tmp_path / "without")
+    assert "Representative cells" not in (tmp_path / "without" / "summary.md").read_text()

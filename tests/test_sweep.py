@@ -14,7 +14,7 @@ from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
 from harness.presets import PAPER, QUICK, STEP_FH, SweepSettings, apply_overrides, load_toml, parse_assignment
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
-from harness.sweep import cases, run_sweep
+from harness.sweep import Case, cases, run_sweep
 from mgsp_core.interface import AXES
 from mgsp_core.validation import InputError
 
@@ -47,6 +47,8 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
      "step_runs = 2: must be 1 with peak_resolution_hz > 0"),
     (["--preset", "paper", "--step-runs", "0"], "step_runs = 0: must be an integer in [1, inf]"),
     (["--direction", "down"], "direction = 'down': must be 'up' for a swept sine"),
+    (["--preset", "paper", "--set", "alike_cells=3"], "alike_cells = 3: must be 0 (off) or >= 7"),
+    (["--preset", "paper", "--set", "alike_cells=-7"], "alike_cells = -7: must be an integer in [0, inf]"),
     (["--preset", "paper", "--set", "direction=sideways"], "direction = 'sideways': choose from up, down"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
@@ -157,6 +159,23 @@ def test_digest_ignores_grid_but_not_physics():
                    dataclasses.replace(TINY, parameters={**TINY.parameters, "seed": 2})):
         assert seeded.excitation_key()["particle_count"] == "seed 0's column"
     assert "particle_count" not in dataclasses.replace(TINY, grid={"seed": (0,)}).excitation_key()
+
+
+def test_alike_cells_lower_the_cells_of_a_translation_only():
+    """The paper preset simulates 7 cells where the input moves every cell alike (the
+    translations of the isotropic design), its 14 where not (rotations), and nothing where
+    there are no particles; a case's own smaller count is kept, and every cell (0) is lowered."""
+    s = PAPER.validated()
+    for axis, cells in (("x", 7), ("y", 7), ("z", 7), ("rx", 14), ("ry", 14), ("rz", 14)):
+        assert Case(axis, 0.5).parameters(s)["representative_cells"] == cells, axis
+    assert Case("z", 0.0).parameters(s)["representative_cells"] == 14
+    assert Case("z", 0.5).parameters(dataclasses.replace(s, alike_cells=0))["representative_cells"] == 14
+    fewer = apply_overrides(s, {"representative_cells": 7, "alike_cells": 10}).validated()
+    assert Case("z", 0.5).parameters(fewer)["representative_cells"] == 7
+    every = apply_overrides(s, {"representative_cells": 0}).validated()
+    assert Case("z", 0.5).parameters(every)["representative_cells"] == 7
+    assert dataclasses.replace(s, alike_cells=0).digest() != s.digest(), "the translations' cases changed"
+    assert "alike_cells" not in QUICK.validated().excitation_key(), "a sweep without it keeps its digest"
 
 
 # ---------------------------------------------------------------- through the FMU
@@ -630,6 +649,28 @@ def test_a_downward_case_starts_from_rest_at_its_highest_step(tmp_path, cache):
     np.testing.assert_array_equal(r["frequency"], [40.0, 50.0, 60.0])
     np.testing.assert_array_equal(r["H"][:, -1:], top["H"])
     assert not np.array_equal(r["H"][:, 0], up["H"][:, 0]), "40 Hz is reached from above, not from rest"
+
+
+@pytest.mark.fmu
+def test_a_translation_case_simulates_the_alike_cells(tmp_path, cache):
+    """With alike_cells a Z case runs, bit for bit, as the same case set to that many cells,
+    and records the count; a thetaZ case keeps its own cells."""
+    base = SweepSettings(preset="test", fills=(0.25,), inputs=("z", "rz"), excitation="stepped",
+                         frequencies_hz=(60.0,), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
+                         transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4, amplitude_rad=3e-3,
+                         parameters={"representative_cells": 14, "particle_youngs_modulus": 6e7}, jobs=1)
+    alike = run_sweep(dataclasses.replace(base, alike_cells=7).validated(), tmp_path / "alike",
+                      cache_dir=cache, progress=False)
+    seven = run_sweep(apply_overrides(base, {"representative_cells": 7, "inputs": ("z",)}).validated(),
+                      tmp_path / "seven", cache_dir=cache, progress=False)
+    own = run_sweep(dataclasses.replace(base, inputs=("rz",)).validated(), tmp_path / "own",
+                    cache_dir=cache, progress=False)
+    z, rz = Case("z", 0.25), Case("rz", 0.25)
+    np.testing.assert_array_equal(alike[z]["H"], seven[z]["H"])
+    np.testing.assert_array_equal(alike[rz]["H"], own[rz]["H"])
+    assert (alike[z]["representative_cells"], alike[rz]["representative_cells"]) == (7, 14)
+    ds = assemble(alike, dataclasses.replace(base, alike_cells=7).validated())
+    assert ds["representative_cells"].sel(input="z", fill=0.25) == 7
 
 
 @pytest.mark.fmu
