@@ -75,12 +75,13 @@ STEP_FH = 2e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
-#: an input moves every cell alike (:meth:`SweepSettings.alike`) when the cells' steady motion
-#: spreads by at most this of the largest cell motion [-]
-#: (:func:`mgsp_core.coupled.kinematics.motion_spread`), over ALIKE_FREQUENCIES_HZ with the modes
-#: damped at least at ALIKE_DAMPING, about what the particles give (a peak of 25). The default
-#: design: X and Y 0.017, Z 0.0034; thetaX 0.88, thetaY 0.88, thetaZ 1.0 (undamped, ζ = 1/600:
-#: 0.054, 0.016 and 0.87-1.0)
+#: an input moves every cell alike and vertically (:meth:`SweepSettings.alike`) when no cell's
+#: steady motion lies further than this, relative to the largest cell motion, from the cells'
+#: mean vertical motion [-] (:func:`mgsp_core.coupled.kinematics.spread_from_vertical`), over
+#: ALIKE_FREQUENCIES_HZ with the modes damped at least at ALIKE_DAMPING, about what the
+#: particles give (a peak of 25). The default design: Z 0.0034 (0.016 at its own damping,
+#: 1/600); X, Y and the rotations 1.0. A sideways input moves the cells alike too, but a dense
+#: bed's sliding depends on its packing (docs/studies/speed-levers.md, fifteenth session)
 ALIKE_BOUND = 0.05
 ALIKE_DAMPING = 0.02
 ALIKE_FREQUENCIES_HZ = tuple(np.geomspace(1.0, 1000.0, 601))
@@ -189,7 +190,7 @@ class SweepSettings:
         Further FMU parameters swept (each value list adds a dimension to the results).
     alike_cells : int
         Representative cells of a case with particles whose input moves every cell alike
-        (:meth:`alike`: a translation of the isotropic design), where the case's own
+        and vertically (:meth:`alike`: Z of the isotropic design), where the case's own
         `representative_cells` is larger or 0 (every cell): such an input needs only the
         cells that match the bed's mass and inertia (at least
         :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS`); 0 = every case keeps its own.
@@ -463,7 +464,7 @@ class SweepSettings:
 
     def alike(self, parameters: dict, axis: str) -> bool:
         """Whether a base input along `axis` moves every cell of the design of these FMU
-        parameter values alike (within :data:`ALIKE_BOUND`)."""
+        parameter values alike and vertically (within :data:`ALIKE_BOUND`)."""
         structural = {k: v for k, v in parameters.items() if k != "fill_fraction"}
         return _alike(json.dumps(structural, sort_keys=True), axis)
 
@@ -525,10 +526,10 @@ def fmu_design(parameters: dict):
 @functools.lru_cache(maxsize=64)
 def _alike(parameters_json: str, axis: str) -> bool:
     """:meth:`SweepSettings.alike` of the FMU parameter values in JSON (cached)."""
-    from mgsp_core.coupled.kinematics import motion_spread
+    from mgsp_core.coupled.kinematics import spread_from_vertical
 
     design = fmu_design(json.loads(parameters_json))
-    return motion_spread(design, axis, ALIKE_FREQUENCIES_HZ, ALIKE_DAMPING) <= ALIKE_BOUND
+    return spread_from_vertical(design, axis, ALIKE_FREQUENCIES_HZ, ALIKE_DAMPING) <= ALIKE_BOUND
 
 
 def auto_dem_time_step(parameters: dict) -> float:
@@ -599,9 +600,10 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: 2e9 Pa, not the quick preset's 6e7 Pa: shaken beds at 2e9 Pa dissipate within about 5 %
 #: of 2e10 Pa, at 6e7 Pa up to about 20 % off, and the Z/Z peak at 75 % fill moves +14 %
 #: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
-#: A translation moves every cell alike (:data:`ALIKE_BOUND`), so its cases need only the 7
-#: cells that match the bed's mass and inertia (`alike_cells`; since 2026-12-22, half the DEM
-#: of 14; measured on whole cases in docs/studies/speed-levers.md, Fifteenth session).
+#: The Z input moves every cell alike and vertically (:data:`ALIKE_BOUND`), so its cases need
+#: only the 7 cells that match the bed's mass and inertia (`alike_cells`; since 2026-12-22,
+#: half the DEM of 14; measured on whole cases in docs/studies/speed-levers.md, fifteenth
+#: session; not X: its peak at 93 % fill moved -5.0 % at 7 cells).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

@@ -161,12 +161,12 @@ def test_digest_ignores_grid_but_not_physics():
     assert "particle_count" not in dataclasses.replace(TINY, grid={"seed": (0,)}).excitation_key()
 
 
-def test_alike_cells_lower_the_cells_of_a_translation_only():
-    """The paper preset simulates 7 cells where the input moves every cell alike (the
-    translations of the isotropic design), its 14 where not (rotations), and nothing where
-    there are no particles; a case's own smaller count is kept, and every cell (0) is lowered."""
+def test_alike_cells_lower_the_cells_of_the_vertical_input_only():
+    """The paper preset simulates 7 cells where the input moves every cell alike and
+    vertically (Z of the isotropic design), its 14 elsewhere, and nothing where there are no
+    particles; a case's own smaller count is kept, and every cell (0) is lowered."""
     s = PAPER.validated()
-    for axis, cells in (("x", 7), ("y", 7), ("z", 7), ("rx", 14), ("ry", 14), ("rz", 14)):
+    for axis, cells in (("x", 14), ("y", 14), ("z", 7), ("rx", 14), ("ry", 14), ("rz", 14)):
         assert Case(axis, 0.5).parameters(s)["representative_cells"] == cells, axis
     assert Case("z", 0.0).parameters(s)["representative_cells"] == 14
     assert Case("z", 0.5).parameters(dataclasses.replace(s, alike_cells=0))["representative_cells"] == 14
@@ -174,7 +174,7 @@ def test_alike_cells_lower_the_cells_of_a_translation_only():
     assert Case("z", 0.5).parameters(fewer)["representative_cells"] == 7
     every = apply_overrides(s, {"representative_cells": 0}).validated()
     assert Case("z", 0.5).parameters(every)["representative_cells"] == 7
-    assert dataclasses.replace(s, alike_cells=0).digest() != s.digest(), "the translations' cases changed"
+    assert dataclasses.replace(s, alike_cells=0).digest() != s.digest(), "the Z cases changed"
     assert "alike_cells" not in QUICK.validated().excitation_key(), "a sweep without it keeps its digest"
 
 
@@ -652,7 +652,7 @@ def test_a_downward_case_starts_from_rest_at_its_highest_step(tmp_path, cache):
 
 
 @pytest.mark.fmu
-def test_a_translation_case_simulates_the_alike_cells(tmp_path, cache):
+def test_a_z_case_simulates_the_alike_cells(tmp_path, cache):
     """With alike_cells a Z case runs, bit for bit, as the same case set to that many cells,
     and records the count; a thetaZ case keeps its own cells."""
     base = SweepSettings(preset="test", fills=(0.25,), inputs=("z", "rz"), excitation="stepped",

@@ -1,14 +1,17 @@
 """How one base input moves the honeycomb's cells: the cells' steady motion from the linear model.
 
 The coupled simulator carries every cell on the rigid top body, so a cell's walls move as
-``u + theta x r`` of the body's steady response. Where one base input moves every cell alike,
-a representative cell stands for any other and a case needs only the fewest representatives
-that match the bed's mass and inertia (``harness.presets.SweepSettings.alike_cells``). The
-default design over 1-1000 Hz, its modes damped at 0.02 (about what the particles give): the
-cells' motion spreads by 1.7 % (X, Y) and 0.34 % (Z) of the largest cell motion, by 88 %
-(thetaX, thetaY) and 100 % (thetaZ) under a rotation, which moves each cell with its distance
-from the axis; at the design's own damping, 1/600, the suspension modes' near-degenerate
-mixing raises the translations' to 5.4 % and 1.6 %.
+``u + theta x r`` of the body's steady response. Where one base input moves every cell alike
+and vertically, the beds differ only by their packings, which a vertical motion hardly feels
+(measured: Z at 93 % fill, another seed 0.2 % on every step, 7 representative cells instead of
+14 within 0.6 %), and a case needs only the fewest representatives that match the bed's mass
+and inertia (``harness.presets.SweepSettings.alike_cells``). A sideways motion moves the cells
+alike too (X: 1.7 % of the largest cell motion), but a dense bed's sliding depends on its
+packing at the walls (X at 93 % fill: 7 cells put the peak 5.0 % below 14), so it does not
+count. The default design over 1-1000 Hz, its modes damped at 0.02 (about what the particles
+give): the cells' motion lies within 0.34 % of the largest cell motion from one vertical motion
+under Z, 1.6 % at the design's own damping (1/600: the suspension modes' near-degenerate
+mixing); under X, Y and the rotations not at all (100 %).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from mgsp_core.particles import honeycomb
 from mgsp_core.structure.linear import transmissibility
 from mgsp_core.structure.modal import reduced_model
 
-__all__ = ["cell_motion", "motion_spread"]
+__all__ = ["cell_motion", "spread_from_vertical"]
 
 
 def cell_motion(design: Design, axis: str, frequencies_hz, damping_ratio: float = 0.0) -> np.ndarray:
@@ -43,10 +46,12 @@ def cell_motion(design: Design, axis: str, frequencies_hz, damping_ratio: float 
     return np.einsum("cij,jf->fci", maps, top)
 
 
-def motion_spread(design: Design, axis: str, frequencies_hz, damping_ratio: float = 0.0) -> float:
-    """The largest distance of any cell's motion from the cells' mean motion, at any of the
-    frequencies [Hz], over the largest cell motion at any of them [-] (:func:`cell_motion`'s
-    motion): 0 when one base input along `axis` moves every cell alike."""
+def spread_from_vertical(design: Design, axis: str, frequencies_hz, damping_ratio: float = 0.0) -> float:
+    """The largest distance of any cell's motion from the cells' mean vertical motion, at any
+    of the frequencies [Hz], over the largest cell motion at any of them [-]
+    (:func:`cell_motion`'s motion): 0 when one base input along `axis` moves every cell alike
+    and vertically, 1 when it moves them all sideways."""
     u = cell_motion(design, axis, frequencies_hz, damping_ratio)
-    deviation = np.linalg.norm(u - u.mean(axis=1, keepdims=True), axis=2)
-    return float(deviation.max() / np.linalg.norm(u, axis=2).max())
+    common = np.zeros_like(u)
+    common[..., 2] = u[..., 2].mean(axis=1, keepdims=True)
+    return float(np.linalg.norm(u - common, axis=2).max() / np.linalg.norm(u, axis=2).max())
