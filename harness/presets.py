@@ -81,7 +81,7 @@ MAX_STEP_S = 1e-4
 #: ALIKE_FREQUENCIES_HZ with the modes damped at least at ALIKE_DAMPING, about what the
 #: particles give (a peak of 25). The default design: Z 0.0034 (0.016 at its own damping,
 #: 1/600); X, Y and the rotations 1.0. A sideways input moves the cells alike too, but a dense
-#: bed's sliding depends on its packing (docs/studies/speed-levers.md, fifteenth session)
+#: bed's sliding depends on its packing (docs/studies/speed-levers.md, fourteenth session)
 ALIKE_BOUND = 0.05
 ALIKE_DAMPING = 0.02
 ALIKE_FREQUENCIES_HZ = tuple(np.geomspace(1.0, 1000.0, 601))
