@@ -602,7 +602,7 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
 #: The Z input moves every cell alike and vertically (:data:`ALIKE_BOUND`), so its cases need
 #: only the 7 cells that match the bed's mass and inertia (`alike_cells`; since 2026-12-22,
-#: half the DEM of 14; measured on whole cases in docs/studies/speed-levers.md, fifteenth
+#: half the DEM of 14; measured on whole cases in docs/studies/speed-levers.md, fourteenth
 #: session; not X: its peak at 93 % fill moved -5.0 % at 7 cells).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
