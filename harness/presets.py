@@ -471,7 +471,7 @@ class SweepSettings:
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
         representative cells lowered to `alike_cells` where the input moves every cell alike
-        and the case has particles and more cells."""
+        and vertically (:meth:`alike`) and the case has particles and more cells."""
         if self.alike_cells == 0 or parameters.get("fill_fraction", 0.0) <= 0.0:
             return parameters
         own = fmu_design(parameters).particles.representative_cells

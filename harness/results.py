@@ -5,7 +5,8 @@
   ``H`` (complex transmissibility, payload
   CM displacement over base displacement, m/m, rad/rad, or mixed for translation-rotation
   pairs), ``coherence``, per-case ``dissipated_energy_j``, ``max_kinetic_energy_j``,
-  ``wall_time_s``, ``communication_step_s`` (nan where exact); the settings as JSON in
+  ``wall_time_s``, ``communication_step_s`` (nan where exact), ``representative_cells``
+  (the cells a case simulated; nan without particles); the settings as JSON in
   ``attrs['settings']``.
 * :func:`peak_amplification` -- the largest ``|H|`` in the sweep band and its frequency.
 * :func:`summary_table` -- Markdown: peak amplification per fill for the paper's pairs,
