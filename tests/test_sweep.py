@@ -658,7 +658,7 @@ def test_a_z_case_simulates_the_alike_cells(tmp_path, cache):
     base = SweepSettings(preset="test", fills=(0.25,), inputs=("z", "rz"), excitation="stepped",
                          frequencies_hz=(60.0,), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
                          transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4, amplitude_rad=3e-3,
-                         parameters={"representative_cells": 14, "particle_youngs_modulus": 6e7}, jobs=1)
+                         parameters={"representative_cells": 8, "particle_youngs_modulus": 6e7}, jobs=1)
     alike = run_sweep(dataclasses.replace(base, alike_cells=7).validated(), tmp_path / "alike",
                       cache_dir=cache, progress=False)
     seven = run_sweep(apply_overrides(base, {"representative_cells": 7, "inputs": ("z",)}).validated(),
@@ -668,7 +668,7 @@ def test_a_z_case_simulates_the_alike_cells(tmp_path, cache):
     z, rz = Case("z", 0.25), Case("rz", 0.25)
     np.testing.assert_array_equal(alike[z]["H"], seven[z]["H"])
     np.testing.assert_array_equal(alike[rz]["H"], own[rz]["H"])
-    assert (alike[z]["representative_cells"], alike[rz]["representative_cells"]) == (7, 14)
+    assert (alike[z]["representative_cells"], alike[rz]["representative_cells"]) == (7, 8)
     ds = assemble(alike, dataclasses.replace(base, alike_cells=7).validated())
     assert ds["representative_cells"].sel(input="z", fill=0.25) == 7
 
