@@ -34,7 +34,7 @@ __all__ = ["VARIANTS", "check_variants", "convergence_table", "run_convergence",
 
 #: variant name -> what it changes
 VARIANTS = {
-    "cells_x2": "representative cells doubled (alike_cells too)",
+    "cells_x2": "representative cells doubled",
     "dem_dt_half": "DEM time step halved",
     "step_half": "communication step halved (output_interval_s; stepped: and step_fh; with particles "
                  "the longest whole number of DEM steps within it)",
@@ -63,8 +63,7 @@ def variant_settings(base: SweepSettings) -> dict:
     particles = fmu_design(base.parameters).particles
     modulus = particles.youngs_modulus_pa
     out = {"base": base}
-    out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * particles.representative_cells,
-                                             "alike_cells": 2 * base.alike_cells})
+    out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * particles.representative_cells})
     out["dem_dt_half"] = apply_overrides(base, {"dem_time_step": 0.5 * auto_dem_time_step(base.parameters)})
     # an explicitly set DEM step is kept; an automatic one follows the modulus
     step = {"output_interval_s": 0.5 * base.output_interval_s}

@@ -188,13 +188,13 @@ class SweepSettings:
         FMU parameters held fixed in every case (see :data:`FMU_PARAMETERS`).
     grid : dict of str -> tuple
         Further FMU parameters swept (each value list adds a dimension to the results).
-    alike_cells : int
-        Representative cells of a case with particles whose input moves every cell alike
-        and vertically (:meth:`alike`: Z of the isotropic design), where the case's own
-        `representative_cells` is larger or 0 (every cell): such an input needs only the
-        cells that match the bed's mass and inertia (at least
-        :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS`); 0 = every case keeps its own.
-        Results record each case's count (``representative_cells``).
+    alike_fraction : float
+        Fraction of its representative cells (0: every cell) that a case with particles
+        simulates where its input moves every cell alike and vertically (:meth:`alike`: Z of
+        the isotropic design), rounded up and at least
+        :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS` (the cells that match the bed's mass
+        and inertia), in (0, 1]; 1 = every case its own count. Results record each case's
+        count (``representative_cells``).
     jobs : int
         Local worker processes.
     """
@@ -227,7 +227,7 @@ class SweepSettings:
     n_segments: int = 8
     parameters: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)
-    alike_cells: int = 0
+    alike_fraction: float = 1.0
     jobs: int = 2
 
     # ------------------------------------------------------------ validation
@@ -260,9 +260,6 @@ class SweepSettings:
         if len(set(levels)) != len(levels):
             fail("levels", levels, "must not repeat a value")
         check_choice("estimator", self.estimator, ESTIMATORS)
-        if 0 < self.alike_cells < MIN_REPRESENTATIVE_CELLS:
-            fail("alike_cells", self.alike_cells, f"must be 0 (off) or >= {MIN_REPRESENTATIVE_CELLS} (mass "
-                                                  f"and inertia matching needs them)")
         if not self.f_end > self.f_start:
             fail("f_end", self.f_end, f"must exceed f_start = {self.f_start:g} Hz")
         nyquist = 0.5 / self.output_interval_s
@@ -433,8 +430,8 @@ class SweepSettings:
             # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
             # its cases computed before are not reused (seed 0's are, unchanged)
             d["particle_count"] = "seed 0's column"
-        if d["alike_cells"] == 0:  # the key of the settings before the field existed
-            d.pop("alike_cells")
+        if d["alike_fraction"] == 1.0:  # the key of the settings before the field existed
+            d.pop("alike_fraction")
         else:
             d["alike_rule"] = [ALIKE_BOUND, ALIKE_DAMPING, ALIKE_FREQUENCIES_HZ[0], ALIKE_FREQUENCIES_HZ[-1],
                                len(ALIKE_FREQUENCIES_HZ)]
@@ -470,14 +467,15 @@ class SweepSettings:
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
-        representative cells lowered to `alike_cells` where the input moves every cell alike
-        and vertically (:meth:`alike`) and the case has particles and more cells."""
-        if self.alike_cells == 0 or parameters.get("fill_fraction", 0.0) <= 0.0:
+        representative cells lowered to `alike_fraction` of them where the case has particles
+        and its input moves every cell alike and vertically (:meth:`alike`)."""
+        own = simulated_cells(parameters)
+        if self.alike_fraction == 1.0 or own == 0:
             return parameters
-        own = fmu_design(parameters).particles.representative_cells
-        if 0 < own <= self.alike_cells or not self.alike(parameters, axis):
+        fewer = max(MIN_REPRESENTATIVE_CELLS, math.ceil(self.alike_fraction * own - 1e-9))
+        if fewer >= own or not self.alike(parameters, axis):
             return parameters
-        return {**parameters, "representative_cells": self.alike_cells}
+        return {**parameters, "representative_cells": fewer}
 
     def digest(self) -> str:
         """Short hash of :meth:`excitation_key` (cases computed under other settings are not reused)."""
@@ -503,7 +501,7 @@ _FIELD_CHECKS = {
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
     "step_fh": lambda name, v: check_range(name, v, 0.0, 0.5, lo_open=True, hi_open=True),  # below Nyquist
     "n_segments": lambda name, v: check_integer(name, v, 1),
-    "alike_cells": lambda name, v: check_integer(name, v, 0),
+    "alike_fraction": lambda name, v: check_range(name, v, 0.0, 1.0, lo_open=True),
     "step_runs": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),
 }
@@ -521,6 +519,18 @@ def fmu_design(parameters: dict):
     :class:`~mgsp_core.validation.InputError` names a bad one."""
     values = dict(parameters)
     return design_from_parameters(values, values.pop(CONFIG_FILE, ""))
+
+
+def simulated_cells(parameters: dict) -> int:
+    """The representative cells a case with these FMU parameter values simulates (every
+    cell's count for 0; 0 without particles)."""
+    from mgsp_core.particles.honeycomb import honeycomb_layout
+
+    design = fmu_design(parameters)
+    if design.particles.fill_fraction <= 0.0:
+        return 0
+    every = honeycomb_layout(design.top_platform, design.geometry).n_cells
+    return min(design.particles.representative_cells or every, every)
 
 
 @functools.lru_cache(maxsize=64)
@@ -600,10 +610,11 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: 2e9 Pa, not the quick preset's 6e7 Pa: shaken beds at 2e9 Pa dissipate within about 5 %
 #: of 2e10 Pa, at 6e7 Pa up to about 20 % off, and the Z/Z peak at 75 % fill moves +14 %
 #: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
-#: The Z input moves every cell alike and vertically (:data:`ALIKE_BOUND`), so its cases need
-#: only the 7 cells that match the bed's mass and inertia (`alike_cells`; since 2026-12-22,
-#: half the DEM of 14; measured on whole cases in docs/studies/speed-levers.md, fourteenth
-#: session; not X: its peak at 93 % fill moved -5.0 % at 7 cells).
+#: The Z input moves every cell alike and vertically (:data:`ALIKE_BOUND`), so its cases
+#: simulate half the cells, the 7 that match the bed's mass and inertia (`alike_fraction`;
+#: since 2026-12-22, half the DEM of 14; measured on whole cases in
+#: docs/studies/speed-levers.md, fourteenth session; not X: its peak at 93 % fill moved
+#: -5.0 % at 7 cells).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
@@ -614,7 +625,7 @@ PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],
                       amplitude_m=PRESET_AMPLITUDE_M, amplitude_rad=PRESET_AMPLITUDE_RAD,
-                      parameters={"representative_cells": 14}, alike_cells=7)
+                      parameters={"representative_cells": 14}, alike_fraction=0.5)
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

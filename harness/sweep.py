@@ -202,14 +202,10 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
 
 def _cells(case: Case, s: SweepSettings) -> float:
     """The representative cells the case simulated (nan without particles)."""
-    from harness.presets import fmu_design
-    from mgsp_core.particles.honeycomb import honeycomb_layout
+    from harness.presets import simulated_cells
 
-    design = fmu_design(case.parameters(s))
-    if design.particles.fill_fraction <= 0.0:
-        return float("nan")
-    every = honeycomb_layout(design.top_platform, design.geometry).n_cells
-    return float(min(design.particles.representative_cells or every, every))
+    n = simulated_cells(case.parameters(s))
+    return float(n) if n else float("nan")
 
 
 def merge_runs(parts: list) -> dict:

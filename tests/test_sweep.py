@@ -47,8 +47,8 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
      "step_runs = 2: must be 1 with peak_resolution_hz > 0"),
     (["--preset", "paper", "--step-runs", "0"], "step_runs = 0: must be an integer in [1, inf]"),
     (["--direction", "down"], "direction = 'down': must be 'up' for a swept sine"),
-    (["--preset", "paper", "--set", "alike_cells=3"], "alike_cells = 3: must be 0 (off) or >= 7"),
-    (["--preset", "paper", "--set", "alike_cells=-7"], "alike_cells = -7: must be an integer in [0, inf]"),
+    (["--preset", "paper", "--set", "alike_fraction=0"], "alike_fraction = 0: must lie in (0, 1]"),
+    (["--preset", "paper", "--set", "alike_fraction=1.5"], "alike_fraction = 1.5: must lie in (0, 1]"),
     (["--preset", "paper", "--set", "direction=sideways"], "direction = 'sideways': choose from up, down"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
@@ -161,21 +161,23 @@ def test_digest_ignores_grid_but_not_physics():
     assert "particle_count" not in dataclasses.replace(TINY, grid={"seed": (0,)}).excitation_key()
 
 
-def test_alike_cells_lower_the_cells_of_the_vertical_input_only():
-    """The paper preset simulates 7 cells where the input moves every cell alike and
-    vertically (Z of the isotropic design), its 14 elsewhere, and nothing where there are no
-    particles; a case's own smaller count is kept, and every cell (0) is lowered."""
+def test_alike_fraction_lowers_the_cells_of_the_vertical_input_only():
+    """The paper preset simulates half its 14 cells where the input moves every cell alike
+    and vertically (Z of the isotropic design), all 14 elsewhere, and nothing is lowered where
+    there are no particles; half is rounded up and never below the 7 that match mass and
+    inertia; a grid of cell counts keeps its meaning, and every cell (0) is halved too."""
     s = PAPER.validated()
     for axis, cells in (("x", 14), ("y", 14), ("z", 7), ("rx", 14), ("ry", 14), ("rz", 14)):
         assert Case(axis, 0.5).parameters(s)["representative_cells"] == cells, axis
     assert Case("z", 0.0).parameters(s)["representative_cells"] == 14
-    assert Case("z", 0.5).parameters(dataclasses.replace(s, alike_cells=0))["representative_cells"] == 14
-    fewer = apply_overrides(s, {"representative_cells": 7, "alike_cells": 10}).validated()
-    assert Case("z", 0.5).parameters(fewer)["representative_cells"] == 7
+    assert Case("z", 0.5).parameters(dataclasses.replace(s, alike_fraction=1.0))["representative_cells"] == 14
+    for own, fewer in ((28, 14), (19, 10), (9, 7), (7, 7)):
+        c = apply_overrides(s, {"representative_cells": own}).validated()
+        assert Case("z", 0.5).parameters(c)["representative_cells"] == fewer, own
     every = apply_overrides(s, {"representative_cells": 0}).validated()
-    assert Case("z", 0.5).parameters(every)["representative_cells"] == 7
-    assert dataclasses.replace(s, alike_cells=0).digest() != s.digest(), "the Z cases changed"
-    assert "alike_cells" not in QUICK.validated().excitation_key(), "a sweep without it keeps its digest"
+    assert Case("z", 0.5).parameters(every)["representative_cells"] == 451  # of 901
+    assert dataclasses.replace(s, alike_fraction=1.0).digest() != s.digest(), "the Z cases changed"
+    assert "alike_fraction" not in QUICK.validated().excitation_key(), "a sweep without it keeps its digest"
 
 
 # ---------------------------------------------------------------- through the FMU
@@ -652,14 +654,14 @@ def test_a_downward_case_starts_from_rest_at_its_highest_step(tmp_path, cache):
 
 
 @pytest.mark.fmu
-def test_a_z_case_simulates_the_alike_cells(tmp_path, cache):
-    """With alike_cells a Z case runs, bit for bit, as the same case set to that many cells,
-    and records the count; a thetaZ case keeps its own cells."""
+def test_a_z_case_simulates_the_alike_fraction_of_its_cells(tmp_path, cache):
+    """With alike_fraction 0.5 a Z case of 8 cells runs, bit for bit, as the same case set to
+    7 (half, but never below 7), and records the count; a thetaZ case keeps its own cells."""
     base = SweepSettings(preset="test", fills=(0.25,), inputs=("z", "rz"), excitation="stepped",
                          frequencies_hz=(60.0,), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
                          transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4, amplitude_rad=3e-3,
                          parameters={"representative_cells": 8, "particle_youngs_modulus": 6e7}, jobs=1)
-    alike = run_sweep(dataclasses.replace(base, alike_cells=7).validated(), tmp_path / "alike",
+    alike = run_sweep(dataclasses.replace(base, alike_fraction=0.5).validated(), tmp_path / "alike",
                       cache_dir=cache, progress=False)
     seven = run_sweep(apply_overrides(base, {"representative_cells": 7, "inputs": ("z",)}).validated(),
                       tmp_path / "seven", cache_dir=cache, progress=False)
@@ -669,7 +671,7 @@ def test_a_z_case_simulates_the_alike_cells(tmp_path, cache):
     np.testing.assert_array_equal(alike[z]["H"], seven[z]["H"])
     np.testing.assert_array_equal(alike[rz]["H"], own[rz]["H"])
     assert (alike[z]["representative_cells"], alike[rz]["representative_cells"]) == (7, 8)
-    ds = assemble(alike, dataclasses.replace(base, alike_cells=7).validated())
+    ds = assemble(alike, dataclasses.replace(base, alike_fraction=0.5).validated())
     assert ds["representative_cells"].sel(input="z", fill=0.25) == 7
 
 
