@@ -469,8 +469,10 @@ class SweepSettings:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
         representative cells lowered to `alike_fraction` of them where the case has particles
         and its input moves every cell alike and vertically (:meth:`alike`)."""
+        if self.alike_fraction == 1.0:
+            return parameters
         own = simulated_cells(parameters)
-        if self.alike_fraction == 1.0 or own == 0:
+        if own == 0:
             return parameters
         fewer = max(MIN_REPRESENTATIVE_CELLS, math.ceil(self.alike_fraction * own - 1e-9))
         if fewer >= own or not self.alike(parameters, axis):
@@ -524,9 +526,16 @@ def fmu_design(parameters: dict):
 def simulated_cells(parameters: dict) -> int:
     """The representative cells a case with these FMU parameter values simulates (every
     cell's count for 0; 0 without particles)."""
+    return _simulated_cells(json.dumps(parameters, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=64)
+def _simulated_cells(parameters_json: str) -> int:
+    """:func:`simulated_cells` of the FMU parameter values in JSON (cached: laying out the
+    honeycomb takes about 0.3 s, and a case asks for its parameters several times)."""
     from mgsp_core.particles.honeycomb import honeycomb_layout
 
-    design = fmu_design(parameters)
+    design = fmu_design(json.loads(parameters_json))
     if design.particles.fill_fraction <= 0.0:
         return 0
     every = honeycomb_layout(design.top_platform, design.geometry).n_cells
