@@ -22,6 +22,7 @@ import json
 import math
 import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -463,7 +464,7 @@ class SweepSettings:
         """Whether a base input along `axis` moves every cell of the design of these FMU
         parameter values alike and vertically (within :data:`ALIKE_BOUND`)."""
         structural = {k: v for k, v in parameters.items() if k != "fill_fraction"}
-        return _alike(json.dumps(structural, sort_keys=True), axis)
+        return _alike(json.dumps(structural, sort_keys=True), design_file_digest(parameters), axis)
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
@@ -523,16 +524,32 @@ def fmu_design(parameters: dict):
     return design_from_parameters(values, values.pop(CONFIG_FILE, ""))
 
 
+def design_file_digest(parameters: dict) -> str:
+    """Short hash of the contents of the design file that ``config_file`` names in these FMU
+    parameter values ('' without one): a case's result depends on the file's contents, not
+    on its name, so that a case computed from an earlier version of the file is not reused
+    and nothing cached for it is taken for the new one."""
+    path = parameters.get(CONFIG_FILE, "")
+    if not path:
+        return ""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        fail(CONFIG_FILE, path, f"cannot be read ({exc.strerror}); give a design TOML file")
+    return hashlib.sha256(data).hexdigest()[:12]
+
+
 def simulated_cells(parameters: dict) -> int:
     """The representative cells a case with these FMU parameter values simulates (every
     cell's count for 0; 0 without particles)."""
-    return _simulated_cells(json.dumps(parameters, sort_keys=True))
+    return _simulated_cells(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 
 @functools.lru_cache(maxsize=64)
-def _simulated_cells(parameters_json: str) -> int:
-    """:func:`simulated_cells` of the FMU parameter values in JSON (cached: laying out the
-    honeycomb takes about 0.3 s, and a case asks for its parameters several times)."""
+def _simulated_cells(parameters_json: str, file_digest: str) -> int:
+    """:func:`simulated_cells` of the FMU parameter values in JSON and the design file's
+    digest (cached: laying out the honeycomb takes about 0.3 s, and a case asks for its
+    parameters several times)."""
     from mgsp_core.particles.honeycomb import honeycomb_layout
 
     design = fmu_design(json.loads(parameters_json))
@@ -543,8 +560,9 @@ def _simulated_cells(parameters_json: str) -> int:
 
 
 @functools.lru_cache(maxsize=64)
-def _alike(parameters_json: str, axis: str) -> bool:
-    """:meth:`SweepSettings.alike` of the FMU parameter values in JSON (cached)."""
+def _alike(parameters_json: str, file_digest: str, axis: str) -> bool:
+    """:meth:`SweepSettings.alike` of the FMU parameter values in JSON and the design file's
+    digest (cached)."""
     from mgsp_core.coupled.kinematics import spread_from_vertical
 
     design = fmu_design(json.loads(parameters_json))

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import SweepSettings
+from harness.presets import SweepSettings, design_file_digest
 from mgsp_core.interface import AXES, LEG_OUTPUTS
 
 __all__ = ["Case", "cases", "case_path", "load_case", "merge_runs", "run_case", "run_sweep", "runs_of"]
@@ -90,10 +90,15 @@ def cases(settings: SweepSettings) -> list[Case]:
 
 def case_path(out_dir: str | Path, settings: SweepSettings, case: Case, run: int | None = None) -> Path:
     """Where a case's result is stored (an exact case, :func:`is_exact`, under its own name),
-    or with `run` one of its independent runs (:func:`runs_of`) until the case is whole."""
+    or with `run` one of its independent runs (:func:`runs_of`) until the case is whole; a
+    case built from a design file (``config_file``) carries its contents' digest
+    (:func:`~harness.presets.design_file_digest`)."""
     tag = "_exact" if is_exact(case, settings) else ""
     if run is not None:
         tag += f"_run{run + 1}of{settings.step_runs}"
+    design = design_file_digest({**settings.parameters, **dict(case.grid)})
+    if design:
+        tag += f"_design{design}"
     return Path(out_dir) / "cases" / f"{case.name()}{tag}_{settings.digest()}.npz"
 
 

@@ -355,6 +355,47 @@ def test_stepped_sweep_zero_fill_is_the_linear_frf(tmp_path, capsys):
     assert "The 0 % column is exact" in summary_table(ds)
 
 
+def test_a_case_is_keyed_by_its_design_file_contents(tmp_path):
+    """A case built from a design file (``config_file``) is stored under a digest of the
+    file's contents: a rerun after the file changed (a heavier payload) recomputes the case
+    from the new design, within the same process too, and a rerun with the file as it was
+    resumes the first result unchanged."""
+    from mgsp_core.config import default_design, save_design
+
+    design, path = default_design(), tmp_path / "design.toml"
+    save_design(design, path)
+    first = path.read_bytes()
+    s = SweepSettings(preset="test", fills=(0.0,), inputs=("z",), excitation="stepped",
+                      frequencies_hz=(20.0, 40.0), parameters={"config_file": str(path)}, jobs=1).validated()
+
+    def sweep():
+        done = []
+        res = run_sweep(s, tmp_path / "sweep", cache_dir=tmp_path / "no-fmu", progress=False,
+                        on_case_done=lambda c, r: done.append(c))
+        (r,) = res.values()
+        return np.abs(r["H"][AXES.index("z")]), len(done)
+
+    h_light, n = sweep()
+    assert n == 1
+    save_design(dataclasses.replace(design, payload=dataclasses.replace(design.payload, mass_kg=20.0)), path)
+    h_heavy, n = sweep()
+    assert n == 1, "the edited design file's case is computed, not resumed"
+    assert h_heavy[1] < 0.8 * h_light[1], "the heavier payload transmits less above resonance"
+    assert len(list((tmp_path / "sweep" / "cases").glob("*.npz"))) == 2, "the first result is kept"
+    path.write_bytes(first)
+    h_again, n = sweep()
+    assert n == 0 and np.array_equal(h_again, h_light), "the file as it was resumes its case"
+
+
+def test_an_unreadable_design_file_is_refused_naming_it(tmp_path):
+    from harness.presets import design_file_digest
+
+    missing = tmp_path / "missing.toml"
+    with pytest.raises(InputError, match=r"config_file = '.*missing.toml': cannot be read"):
+        design_file_digest({"config_file": str(missing)})
+    assert design_file_digest({}) == design_file_digest({"config_file": ""}) == ""
+
+
 @pytest.mark.fmu
 def test_stepping_master_equals_fmpy_simulate(cache):
     """FmuMaster.stepper (the stepped sine's own master loop) drives the FMU as
