@@ -104,7 +104,7 @@ def _drive(sim, f_hz, amp, t_end, axis, h=1e-4):
         x, xd, xdd = math.sin(w * t), w * math.cos(w * t), -w * w * math.sin(w * t)
         inp[:, axis] = amp * e * x, amp * (ed * x + e * xd), amp * (edd * x + 2 * ed * xd + e * xdd)
         ys.append(sim.step(h, inp)[:6].copy())
-        asleep.append(sim.bed.arrays.sleep.mean())
+        asleep.append(sim.bed.arrays.sleep.mean() if sim.bed is not None else 0.0)
     return np.array(ys), np.array(asleep)
 
 
@@ -125,6 +125,23 @@ def test_off_resonance_response_equals_full_dem(design, reduced):
     ph_full = np.linalg.lstsq(basis, full[m], rcond=None)[0]
     ph_slept = np.linalg.lstsq(basis, slept[m], rcond=None)[0]
     assert np.linalg.norm(ph_slept - ph_full) <= 5e-3 * np.linalg.norm(ph_full)
+
+
+def test_sleeping_bed_is_the_locked_bed_of_the_linear_model(design, reduced):
+    """Z at 15 Hz, 3e-4 m from rest (about 0.36 g at the cells): the cells fall asleep while the
+    input builds up and stay so, and the payload's Z motion equals that of the locked-bed design
+    (the same represented bed rigidly added to the payload, no particles: the structural model
+    alone) to 1e-4 of its largest value over the last half (measured 1.7e-5: the sleeping
+    bed's added mass is lagged by one DEM step, O(omega dt m_bed / M) = 1e-5)."""
+    from mgsp_core.particles.bed import locked_bed_design
+
+    sim = _sim(design, reduced, 0.5)
+    y, asleep = _drive(sim, 15.0, 3e-4, 0.3, 2)
+    y_locked, _ = _drive(CoupledSimulator(locked_bed_design(sim.design)), 15.0, 3e-4, 0.3, 2)
+    late = slice(y.shape[0] // 2, None)
+    assert asleep[late].min() == 1.0
+    z, z_locked = y[late, 2], y_locked[late, 2]
+    assert np.abs(z - z_locked).max() <= 1e-4 * np.abs(z_locked).max()
 
 
 def test_sideways_motion_keeps_rolling_spheres_awake(design, reduced):
