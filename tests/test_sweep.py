@@ -207,7 +207,7 @@ def test_zero_fill_sweep_equals_python_control(tmp_path, cache, design, estimato
     from mgsp_core.structure.modal import reduced_model
 
     s = SweepSettings(preset="test", fills=(0.0,), inputs=("z", "rx"), sweep_duration_s=3.0, tail_s=1.0,
-                      ramp_s=0.05, amplitude_m=1e-4, amplitude_rad=1e-3,
+                      ramp_s=0.05, amplitude_m=1e-4, amplitude_rad=1e-3, output_interval_s=4e-5,
                       parameters={"structural_damping_ratio": 0.02}, estimator=estimator,
                       jobs=1).validated()
     ds = assemble(run_sweep(s, tmp_path, cache_dir=cache, progress=False), s)
