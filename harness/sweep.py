@@ -96,7 +96,7 @@ def case_path(out_dir: str | Path, settings: SweepSettings, case: Case, run: int
     tag = "_exact" if is_exact(case, settings) else ""
     if run is not None:
         tag += f"_run{run + 1}of{settings.step_runs}"
-    design = design_file_digest({**settings.parameters, **dict(case.grid)})
+    design = design_file_digest(case.parameters(settings))
     if design:
         tag += f"_design{design}"
     return Path(out_dir) / "cases" / f"{case.name()}{tag}_{settings.digest()}.npz"
