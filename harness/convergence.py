@@ -34,7 +34,7 @@ __all__ = ["VARIANTS", "check_variants", "convergence_table", "run_convergence",
 
 #: variant name -> what it changes
 VARIANTS = {
-    "cells_x2": "representative cells doubled",
+    "cells_x2": "representative cells doubled (a case whose cells share one: the doubled count)",
     "dem_dt_half": "DEM time step halved",
     "step_half": "communication step halved (output_interval_s; stepped: and step_fh; with particles "
                  "the longest whole number of DEM steps within it)",
@@ -63,7 +63,10 @@ def variant_settings(base: SweepSettings) -> dict:
     particles = fmu_design(base.parameters).particles
     modulus = particles.youngs_modulus_pa
     out = {"base": base}
-    out["cells_x2"] = apply_overrides(base, {"representative_cells": 2 * particles.representative_cells})
+    cells = {"representative_cells": 2 * particles.representative_cells}
+    if base.alike_cells:
+        cells["alike_cells"] = 0  # a case whose cells share fewer gets the doubled count too
+    out["cells_x2"] = apply_overrides(base, cells)
     out["dem_dt_half"] = apply_overrides(base, {"dem_time_step": 0.5 * auto_dem_time_step(base.parameters)})
     # an explicitly set DEM step is kept; an automatic one follows the modulus
     step = {"output_interval_s": 0.5 * base.output_interval_s}

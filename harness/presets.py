@@ -189,13 +189,15 @@ class SweepSettings:
         FMU parameters held fixed in every case (see :data:`FMU_PARAMETERS`).
     grid : dict of str -> tuple
         Further FMU parameters swept (each value list adds a dimension to the results).
-    alike_fraction : float
-        Fraction of its representative cells (0: every cell) that a case with particles
-        simulates where its input moves every cell alike and vertically (:meth:`alike`: Z of
-        the isotropic design), rounded up and at least
-        :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS` (the cells that match the bed's mass
-        and inertia), in (0, 1]; 1 = every case its own count. Results record each case's
-        count (``representative_cells``).
+    alike_cells : int
+        Representative cells a case with particles simulates where its input moves every
+        cell alike and vertically (:meth:`alike`: Z of the isotropic design), never more
+        than its own, and one where its bed is also jammed (:func:`jammed`): 1 = the centre
+        cell stands for every cell (the cells' spread inertia carried rigidly,
+        :func:`mgsp_core.particles.bed.carried_design`), or at least
+        :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS` (the cells that match the bed's
+        mass and inertia); 0 = every case its own count, jammed or not. Results record each
+        case's count (``representative_cells``).
     jobs : int
         Local worker processes.
     """
@@ -228,7 +230,7 @@ class SweepSettings:
     n_segments: int = 8
     parameters: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)
-    alike_fraction: float = 1.0
+    alike_cells: int = 0
     jobs: int = 2
 
     # ------------------------------------------------------------ validation
@@ -431,11 +433,11 @@ class SweepSettings:
             # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
             # its cases computed before are not reused (seed 0's are, unchanged)
             d["particle_count"] = "seed 0's column"
-        if d["alike_fraction"] == 1.0:  # the key of the settings before the field existed
-            d.pop("alike_fraction")
+        if d["alike_cells"] == 0:  # the key of the settings before the field existed
+            d.pop("alike_cells")
         else:
             d["alike_rule"] = [ALIKE_BOUND, ALIKE_DAMPING, ALIKE_FREQUENCIES_HZ[0], ALIKE_FREQUENCIES_HZ[-1],
-                               len(ALIKE_FREQUENCIES_HZ)]
+                               len(ALIKE_FREQUENCIES_HZ), "one cell where jammed"]
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
@@ -468,15 +470,16 @@ class SweepSettings:
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
-        representative cells lowered to `alike_fraction` of them where the case has particles
-        and its input moves every cell alike and vertically (:meth:`alike`)."""
-        if self.alike_fraction == 1.0:
+        representative cells lowered to `alike_cells` where the case has particles and its
+        input moves every cell alike and vertically (:meth:`alike`), and to one cell for all
+        where its bed is also jammed (:func:`jammed`)."""
+        if self.alike_cells == 0:
             return parameters
         own = simulated_cells(parameters)
-        if own == 0:
+        if own == 0 or not self.alike(parameters, axis):
             return parameters
-        fewer = max(MIN_REPRESENTATIVE_CELLS, math.ceil(self.alike_fraction * own - 1e-9))
-        if fewer >= own or not self.alike(parameters, axis):
+        fewer = 1 if jammed(parameters) else self.alike_cells
+        if fewer >= own:
             return parameters
         return {**parameters, "representative_cells": fewer}
 
@@ -495,6 +498,13 @@ class SweepSettings:
         return d
 
 
+def _check_cells(name: str, value) -> None:
+    """`alike_cells`: 0, 1 or at least MIN_REPRESENTATIVE_CELLS."""
+    if 1 < check_integer(name, value, 0) < MIN_REPRESENTATIVE_CELLS:
+        fail(name, value, f"must be 0 (each case its own count), 1 (one cell for all) or >= "
+                          f"{MIN_REPRESENTATIVE_CELLS} (mass and inertia matching needs them)")
+
+
 #: the scalar settings' checks (the rest, which relate settings, are in SweepSettings.validated)
 _FIELD_CHECKS = {
     **dict.fromkeys(("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
@@ -504,7 +514,7 @@ _FIELD_CHECKS = {
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
     "step_fh": lambda name, v: check_range(name, v, 0.0, 0.5, lo_open=True, hi_open=True),  # below Nyquist
     "n_segments": lambda name, v: check_integer(name, v, 1),
-    "alike_fraction": lambda name, v: check_range(name, v, 0.0, 1.0, lo_open=True),
+    "alike_cells": _check_cells,
     "step_runs": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),
 }
@@ -557,6 +567,30 @@ def _simulated_cells(parameters_json: str, file_digest: str) -> int:
         return 0
     every = honeycomb_layout(design.top_platform, design.geometry).n_cells
     return min(design.particles.representative_cells or every, every)
+
+
+def jammed(parameters: dict) -> bool:
+    """Whether the settled bed of a case with these FMU parameter values leaves less than one
+    particle diameter above it (:attr:`mgsp_core.particles.bed.ParticleBed.headroom_m`): no
+    particle can rise over another, so a vertical input shakes the bed as a block whatever its
+    packing, and one cell stands for all (measured: Z at 93 % fill, 0.35 mm of headroom for
+    2 mm balls, one cell within 0.9 % of 7 on every resonant step over three packings; at 75 %,
+    2.8 mm, one cell put the peak 3-9 % above 7: docs/studies/speed-levers.md, sixteenth
+    session). False without particles."""
+    return _jammed(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
+
+
+@functools.lru_cache(maxsize=64)
+def _jammed(parameters_json: str, file_digest: str) -> bool:
+    """:func:`jammed` of the FMU parameter values in JSON and the design file's digest
+    (cached: the settled packing is read, or settled the first time)."""
+    from mgsp_core.particles.bed import bed_from_design
+
+    design = fmu_design(json.loads(parameters_json))
+    if design.particles.fill_fraction <= 0.0:
+        return False
+    bed = bed_from_design(design, representative=1)
+    return bed.headroom_m < design.particles.diameter_m
 
 
 @functools.lru_cache(maxsize=64)
@@ -638,10 +672,11 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: of 2e10 Pa, at 6e7 Pa up to about 20 % off, and the Z/Z peak at 75 % fill moves +14 %
 #: from 6e7 to 2e9 Pa (docs/studies/modulus-cells.md, docs/studies/particle-modulus.md).
 #: The Z input moves every cell alike and vertically (:data:`ALIKE_BOUND`), so its cases
-#: simulate half the cells, the 7 that match the bed's mass and inertia (`alike_fraction`;
-#: since 2026-12-22, half the DEM of 14; measured on whole cases in
-#: docs/studies/speed-levers.md, fourteenth session; not X: its peak at 93 % fill moved
-#: -5.0 % at 7 cells).
+#: simulate 7 cells, the fewest that match the bed's mass and inertia (`alike_cells`; since
+#: 2026-12-22, half the DEM of 14; measured on whole cases in docs/studies/speed-levers.md,
+#: fourteenth session; not X: its peak at 93 % fill moved -5.0 % at 7 cells), and one cell
+#: for all where the bed is jammed (:func:`jammed`: 93 % fill; since 2026-12-24, 0.21 of the
+#: resonant steps' CPU time, sixteenth session).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
@@ -652,7 +687,7 @@ PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],
                       amplitude_m=PRESET_AMPLITUDE_M, amplitude_rad=PRESET_AMPLITUDE_RAD,
-                      parameters={"representative_cells": 14}, alike_fraction=0.5)
+                      parameters={"representative_cells": 14}, alike_cells=7)
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

@@ -310,7 +310,8 @@ class DesignTargets:
 #: (docs/studies/modulus-cells.md), overlaps are about 4 times larger (they go as E^-2/5). 5 %
 #: lies between and keeps the contact radius, sqrt(R delta), below a quarter of the radius.
 OVERLAP_BOUND = 0.05
-#: fewest representative cells that can match the honeycomb's particle mass and inertia
+#: fewest representative cells that can match the honeycomb's particle mass and inertia (one
+#: cell may also stand for all, the rest of the inertia carried rigidly: see Particles)
 MIN_REPRESENTATIVE_CELLS = 7
 
 
@@ -342,7 +343,9 @@ class Particles:
     wall_friction: float = 0.3
     #: rolling friction coefficient (CDT model); 0 switches rolling resistance off [-]
     rolling_friction: float = 0.0
-    #: number of representative cells simulated; 0 simulates every cell
+    #: number of representative cells simulated; 0 simulates every cell; 1 the centre cell
+    #: for all, the cells' spread inertia carried rigidly: only where the input moves every
+    #: cell alike and vertically (the Z input; docs/particles.md, "Representative cells")
     representative_cells: int = 19
     #: seed of the settled packings (the particles' arrangement); the count a fill fraction
     #: gives does not depend on it (:data:`mgsp_core.particles.packing.COUNT_SEED`)
@@ -371,10 +374,10 @@ class Particles:
         check_non_negative("particles.wall_friction", self.wall_friction)
         check_non_negative("particles.rolling_friction", self.rolling_friction)
         check_integer("particles.representative_cells", self.representative_cells, 0)
-        if 0 < self.representative_cells < MIN_REPRESENTATIVE_CELLS:
+        if 1 < self.representative_cells < MIN_REPRESENTATIVE_CELLS:
             fail("particles.representative_cells", self.representative_cells,
-                 f"must be 0 (every cell) or >= {MIN_REPRESENTATIVE_CELLS} (mass and inertia "
-                 f"matching needs them)")
+                 f"must be 0 (every cell), 1 (one cell for all) or >= {MIN_REPRESENTATIVE_CELLS} "
+                 f"(mass and inertia matching needs them)")
         check_integer("particles.seed", self.seed, 0, 2**63 - 1)
         check_non_negative("particles.time_step_s", self.time_step_s)
         check_range("particles.sleep_fraction", self.sleep_fraction, 0.0, 1.0)

@@ -32,7 +32,8 @@ def test_each_variant_changes_one_setting(base):
     else:
         duration = {"settle_tolerance": base.settle_tolerance / 2, "max_dwell_s": 2 * base.max_dwell_s}
     expected = {
-        "cells_x2": {"parameters": {**base.parameters, "representative_cells": 2 * cells}},
+        "cells_x2": {"parameters": {**base.parameters, "representative_cells": 2 * cells},
+                     **({"alike_cells": 0} if base.alike_cells else {})},
         "dem_dt_half": {"parameters": {**base.parameters, "dem_time_step": 0.5 * dt}},
         "step_half": {"output_interval_s": 0.5 * base.output_interval_s,
                       **({"step_fh": 0.5 * base.step_fh} if base.excitation == "stepped" else {})},

@@ -80,6 +80,34 @@ def test_representative_weights_match_mass_first_moments_and_inertia(layout, k):
     assert np.max(np.abs(rep[2] - full[2])) <= 5e-3 * np.max(np.abs(full[2])), "inertia"
 
 
+def test_one_cell_for_all_matches_mass_and_first_moments_not_the_spread(layout, design):
+    """One representative: the centre cell, weighted by the number of cells; the mass and
+    (on this layout, centred on that cell) the first moments match, the inertia lacks the
+    cells' spread, which bed.spread_inertia supplies (its sum restores the full inertia)."""
+    from mgsp_core.particles.bed import spread_inertia
+
+    rng = np.random.default_rng(1)
+    bed = np.column_stack([rng.uniform(-3e-3, 3e-3, 40), rng.uniform(-3e-3, 3e-3, 40),
+                           rng.uniform(-4e-3, 0.0, 40)])
+    mp = 3.27e-5
+    full = _load(bed, layout, np.arange(layout.n_cells), np.ones(layout.n_cells), mp)
+    idx, w = honeycomb.representative_cells(layout, 1)
+    assert np.hypot(*layout.centres_m[idx[0]]) == 0.0 and w.tolist() == [layout.n_cells]
+    rep = _load(bed, layout, idx, w, mp)
+    r = np.max(np.hypot(*layout.centres_m.T))
+    assert rep[0] == pytest.approx(full[0], rel=1e-12), "mass"
+    assert np.max(np.abs(rep[1] - full[1])) <= 1e-9 * full[0] * r, "first moments"
+    assert np.max(np.abs(rep[2] - full[2])) > 0.5 * np.max(np.abs(full[2])), "the spread is most of it"
+
+    class OneCell:  # what spread_inertia reads of a bed
+        n_cells = 1
+        cell_centres_m = layout.centres_m[idx]
+        represented_mass_kg = rep[0]
+
+    spread = spread_inertia(design, OneCell())
+    assert np.max(np.abs(rep[2] + spread - full[2])) <= 1e-9 * np.max(np.abs(full[2]))
+
+
 def test_all_cells_and_bad_counts(layout):
     idx, w = honeycomb.representative_cells(layout, 0)
     assert len(idx) == layout.n_cells and np.all(w == 1.0)

@@ -47,7 +47,7 @@ def test_parameters_set_their_design_fields(design):
 
 @pytest.mark.parametrize("values,message", [
     ({"restitution": 1.5}, "restitution = 1.5: must lie in (0, 1]"),
-    ({"representative_cells": 3}, "representative_cells = 3: must be 0 (every cell) or >= 7"),
+    ({"representative_cells": 3}, "representative_cells = 3: must be 0 (every cell), 1 (one cell for all) or >= 7"),
     ({"particle_diameter": -1e-3}, "particle_diameter = -0.001: must be > 0"),
     ({"stiffness": 1.0}, "stiffness: not an FMU parameter"),
 ])

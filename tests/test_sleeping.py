@@ -160,3 +160,35 @@ def test_ledger_closes_while_cells_sleep_and_wake(design, reduced):
     led = sim.energy_ledger()
     assert led["particle_dissipation_j"] > 0.0
     assert abs(led["residual_relative"]) < 1e-3, led
+
+
+def test_one_cell_for_all_carries_the_spread_of_the_cells_rigidly(design):
+    """One cell standing for every cell (``representative_cells`` 1): its weight puts the whole
+    bed at the centre, so the cells' spread inertia rides rigidly with the payload
+    (:func:`~mgsp_core.particles.bed.carried_design`). The locked bed's inertia then equals
+    that of 7 moment-matched cells to the packings' scatter (measured 1.2e-4 of the largest
+    component at 25 % fill; the spread itself is 3.7 % of it), and a sleeping bed under thetaX
+    (rolling friction 0.2, so that sideways walls let the cell sleep; 15 Hz, 1e-4 rad from
+    rest) moves the payload as that locked bed does, to 2e-4 of its largest rotation
+    (measured 6.6e-5; without the carried spread 1.4e-2)."""
+    from mgsp_core.particles.bed import carried_design, locked_bed_design, spread_inertia
+
+    def with_cells(k, **kw):
+        return dataclasses.replace(design, particles=dataclasses.replace(
+            design.particles, fill_fraction=0.25, representative_cells=k, **kw))
+
+    one, seven = locked_bed_design(with_cells(1)), locked_bed_design(with_cells(7))
+    i1, i7 = np.array(one.payload.inertia_kgm2), np.array(seven.payload.inertia_kgm2)
+    assert one.payload.mass_kg == pytest.approx(seven.payload.mass_kg, rel=1e-12)
+    assert np.abs(i1 - i7).max() <= 5e-4 * np.abs(i7).max()
+    d = with_cells(1, rolling_friction=0.2)
+    sim = CoupledSimulator(d)
+    spread = spread_inertia(d, sim.bed)
+    assert spread[0, 0] >= 0.02 * i7[0, 0]
+    assert carried_design(with_cells(7), bed_from_design(with_cells(7))) == with_cells(7)
+    y, asleep = _drive(sim, 15.0, 1e-4, 0.3, 3)
+    y_locked, _ = _drive(CoupledSimulator(locked_bed_design(d)), 15.0, 1e-4, 0.3, 3)
+    late = slice(y.shape[0] // 2, None)
+    assert asleep[late].min() == 1.0
+    rx, rx_locked = y[late, 3], y_locked[late, 3]
+    assert np.abs(rx - rx_locked).max() <= 2e-4 * np.abs(rx_locked).max()

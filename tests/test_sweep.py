@@ -12,7 +12,16 @@ import pytest
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
-from harness.presets import PAPER, QUICK, STEP_FH, SweepSettings, apply_overrides, load_toml, parse_assignment
+from harness.presets import (
+    PAPER,
+    QUICK,
+    STEP_FH,
+    SweepSettings,
+    apply_overrides,
+    jammed,
+    load_toml,
+    parse_assignment,
+)
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.sweep import Case, cases, run_sweep
 from mgsp_core.interface import AXES
@@ -47,8 +56,9 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
      "step_runs = 2: must be 1 with peak_resolution_hz > 0"),
     (["--preset", "paper", "--step-runs", "0"], "step_runs = 0: must be an integer in [1, inf]"),
     (["--direction", "down"], "direction = 'down': must be 'up' for a swept sine"),
-    (["--preset", "paper", "--set", "alike_fraction=0"], "alike_fraction = 0: must lie in (0, 1]"),
-    (["--preset", "paper", "--set", "alike_fraction=1.5"], "alike_fraction = 1.5: must lie in (0, 1]"),
+    (["--preset", "paper", "--set", "alike_cells=3"], "alike_cells = 3: must be 0 (each case its own count), 1"),
+    (["--preset", "paper", "--set", "alike_cells=-1"], "alike_cells = -1: must be an integer in [0, inf]"),
+    (["--preset", "paper", "--set", "alike_cells=1.5"], "alike_cells = 1.5: must be an integer"),
     (["--preset", "paper", "--set", "direction=sideways"], "direction = 'sideways': choose from up, down"),
 ])
 def test_cli_rejects_bad_options(argv, message, capsys, tmp_path):
@@ -161,23 +171,25 @@ def test_digest_ignores_grid_but_not_physics():
     assert "particle_count" not in dataclasses.replace(TINY, grid={"seed": (0,)}).excitation_key()
 
 
-def test_alike_fraction_lowers_the_cells_of_the_vertical_input_only():
-    """The paper preset simulates half its 14 cells where the input moves every cell alike
-    and vertically (Z of the isotropic design), all 14 elsewhere, and nothing is lowered where
-    there are no particles; half is rounded up and never below the 7 that match mass and
-    inertia; a grid of cell counts keeps its meaning, and every cell (0) is halved too."""
+def test_alike_cells_lower_the_cells_of_the_vertical_input_only():
+    """The paper preset simulates 7 cells where the input moves every cell alike and
+    vertically (Z of the isotropic design), one for all where its bed is jammed too (93 %
+    fill: 0.35 mm above 2 mm balls; 75 %: 2.8 mm), its 14 elsewhere, and nothing is lowered
+    where there are no particles; a count is only ever lowered, every cell (0) too."""
     s = PAPER.validated()
     for axis, cells in (("x", 14), ("y", 14), ("z", 7), ("rx", 14), ("ry", 14), ("rz", 14)):
         assert Case(axis, 0.5).parameters(s)["representative_cells"] == cells, axis
+    assert [jammed(Case("z", f).parameters(s)) for f in (0.0, 0.75, 0.93)] == [False, False, True]
+    assert Case("z", 0.93).parameters(s)["representative_cells"] == 1
+    assert Case("x", 0.93).parameters(s)["representative_cells"] == 14
+    assert Case("z", 0.93).parameters(dataclasses.replace(s, alike_cells=0))["representative_cells"] == 14
     assert Case("z", 0.0).parameters(s)["representative_cells"] == 14
-    assert Case("z", 0.5).parameters(dataclasses.replace(s, alike_fraction=1.0))["representative_cells"] == 14
-    for own, fewer in ((28, 14), (19, 10), (9, 7), (7, 7)):
-        c = apply_overrides(s, {"representative_cells": own}).validated()
-        assert Case("z", 0.5).parameters(c)["representative_cells"] == fewer, own
-    every = apply_overrides(s, {"representative_cells": 0}).validated()
-    assert Case("z", 0.5).parameters(every)["representative_cells"] == 451  # of 901
-    assert dataclasses.replace(s, alike_fraction=1.0).digest() != s.digest(), "the Z cases changed"
-    assert "alike_fraction" not in QUICK.validated().excitation_key(), "a sweep without it keeps its digest"
+    assert Case("z", 0.5).parameters(dataclasses.replace(s, alike_cells=0))["representative_cells"] == 14
+    for alike, own, cells in ((7, 28, 7), (7, 14, 7), (19, 14, 14), (7, 0, 7), (1, 0, 1)):
+        c = apply_overrides(s, {"representative_cells": own, "alike_cells": alike}).validated()
+        assert Case("z", 0.5).parameters(c)["representative_cells"] == cells, (alike, own)
+    assert dataclasses.replace(s, alike_cells=1).digest() != s.digest(), "the Z cases changed"
+    assert "alike_cells" not in QUICK.validated().excitation_key(), "a sweep without it keeps its digest"
 
 
 # ---------------------------------------------------------------- through the FMU
@@ -695,25 +707,25 @@ def test_a_downward_case_starts_from_rest_at_its_highest_step(tmp_path, cache):
 
 
 @pytest.mark.fmu
-def test_a_z_case_simulates_the_alike_fraction_of_its_cells(tmp_path, cache):
-    """With alike_fraction 0.5 a Z case of 8 cells runs, bit for bit, as the same case set to
-    7 (half, but never below 7), and records the count; a thetaZ case keeps its own cells."""
+def test_a_z_case_simulates_its_alike_cells(tmp_path, cache):
+    """With alike_cells 1 a Z case of 8 cells runs, bit for bit, as the same case set to one
+    cell, and records the count; a thetaZ case keeps its own cells."""
     base = SweepSettings(preset="test", fills=(0.25,), inputs=("z", "rz"), excitation="stepped",
                          frequencies_hz=(60.0,), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
                          transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4, amplitude_rad=3e-3,
                          parameters={"representative_cells": 8, "particle_youngs_modulus": 6e7}, jobs=1)
-    alike = run_sweep(dataclasses.replace(base, alike_fraction=0.5).validated(), tmp_path / "alike",
+    alike = run_sweep(dataclasses.replace(base, alike_cells=1).validated(), tmp_path / "alike",
                       cache_dir=cache, progress=False)
-    seven = run_sweep(apply_overrides(base, {"representative_cells": 7, "inputs": ("z",)}).validated(),
-                      tmp_path / "seven", cache_dir=cache, progress=False)
+    one = run_sweep(apply_overrides(base, {"representative_cells": 1, "inputs": ("z",)}).validated(),
+                    tmp_path / "one", cache_dir=cache, progress=False)
     own = run_sweep(dataclasses.replace(base, inputs=("rz",)).validated(), tmp_path / "own",
                     cache_dir=cache, progress=False)
     z, rz = Case("z", 0.25), Case("rz", 0.25)
-    np.testing.assert_array_equal(alike[z]["H"], seven[z]["H"])
+    np.testing.assert_array_equal(alike[z]["H"], one[z]["H"])
     np.testing.assert_array_equal(alike[rz]["H"], own[rz]["H"])
-    assert (alike[z]["representative_cells"], alike[rz]["representative_cells"]) == (7, 8)
-    ds = assemble(alike, dataclasses.replace(base, alike_fraction=0.5).validated())
-    assert ds["representative_cells"].sel(input="z", fill=0.25) == 7
+    assert (alike[z]["representative_cells"], alike[rz]["representative_cells"]) == (1, 8)
+    ds = assemble(alike, dataclasses.replace(base, alike_cells=1).validated())
+    assert ds["representative_cells"].sel(input="z", fill=0.25) == 1
 
 
 @pytest.mark.fmu

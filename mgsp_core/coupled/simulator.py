@@ -76,12 +76,23 @@ class CoupledSimulator:
         The design; ``design.particles`` sets the fill fraction, the particle properties,
         the representative cells, the seed and the DEM time step (0 = automatic).
     reduced : ReducedModel, optional
-        The design's reduced structural model (built when not given).
+        The reduced structural model (built when not given) of the design as its bed leaves
+        it to the structure (:func:`~mgsp_core.particles.bed.carried_design`: the design
+        itself unless one cell stands for all).
     """
 
     def __init__(self, design: Design, reduced: ReducedModel | None = None):
         self.design = design
-        self.rm = reduced_model(design) if reduced is None else reduced
+        self.bed = None
+        if design.particles.fill_fraction > 0.0:
+            from mgsp_core.particles.bed import bed_from_design
+
+            self.bed = bed_from_design(design, frame_origin_m=np.array([0.0, 0.0, design.geometry.height_m]))
+        if reduced is None:
+            from mgsp_core.particles.bed import carried_design
+
+            reduced = reduced_model(design if self.bed is None else carried_design(design, self.bed))
+        self.rm = reduced
         rm = self.rm
         n = rm.n_modes
         self._om2 = rm.omega_rad_s**2
@@ -107,12 +118,8 @@ class CoupledSimulator:
         self._inp = np.zeros((3, 6))
         self._v_top = np.zeros(6)
         self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
-        self.bed = None
         self.threads = None  # ThreadChoice of a bed stepped in parallel
-        if design.particles.fill_fraction > 0.0:
-            from mgsp_core.particles.bed import bed_from_design
-
-            self.bed = bed_from_design(design, frame_origin_m=rm.platform_centre_m)
+        if self.bed is not None:
             self._dt_dem = self.bed.dt  # the DEM's own choice, or design.particles.time_step_s
             self._v_limit = resolved_speed(self.bed.time_step)
             self._reach = float(np.max(np.linalg.norm(self.bed.geom.cell_pos - rm.ref_m, axis=1)))

@@ -34,7 +34,7 @@ from mgsp_core.particles import kernels as dk
 from mgsp_core.validation import InputError
 
 __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "contact_parameters",
-           "ParticleBed", "build_bed", "bed_from_design", "patch_bed", "SETTLE_RESTITUTION",
+           "ParticleBed", "build_bed", "bed_from_design", "carried_design", "patch_bed", "spread_inertia", "SETTLE_RESTITUTION",
            "MAX_DISTINCT_PACKINGS", "PARALLEL_MIN_PARTICLES"]
 
 #: restitution used while settling a bed (dissipative, to come to rest quickly)
@@ -324,6 +324,13 @@ class ParticleBed:
         return float(self.prm[dk.P_DT])
 
     @property
+    def headroom_m(self) -> float:
+        """Inner cell height left above the settled bed's highest particle (the packings'
+        mean) [m]: below one particle diameter no particle can rise over another, and the bed
+        is jammed between floor and ceiling."""
+        return self.cell_height_m - self.bed_height_m
+
+    @property
     def particle_mass_kg(self) -> float:
         return float(self.prm[dk.P_M])
 
@@ -477,6 +484,39 @@ def bed_from_design(design: Design, fill: float | None = None,
                      impact_speed_m_s)
 
 
+def spread_inertia(design: Design, bed: ParticleBed) -> np.ndarray:
+    """(3, 3) inertia [kg m^2] of the bed's particles that its representative cells leave out
+    when one cell stands for all (``representative_cells`` 1): the cells' spread about the
+    platform centre, each holding the represented cell's load, which the one cell's weight
+    puts at its own centre; zeros otherwise (the cells match the moments, or every cell is
+    simulated). Mass and first moments match on a layout centred on its centre cell (the
+    built-in one: 901 cells, centroid within 1e-18 m)."""
+    if bed.n_cells != 1:
+        return np.zeros((3, 3))
+    layout = honeycomb.honeycomb_layout(design.top_platform, design.geometry)
+    if layout.n_cells == 1:
+        return np.zeros((3, 3))
+    cell_mass = bed.represented_mass_kg / layout.n_cells
+    c = np.zeros((layout.n_cells, 3))
+    c[:, :2] = layout.centres_m
+    c0 = np.zeros(3)
+    c0[:2] = bed.cell_centres_m[0]
+    j = cell_mass * (c.T @ c - layout.n_cells * np.outer(c0, c0))  # second moments sum m r r^T
+    return np.eye(3) * np.trace(j) - j
+
+
+def carried_design(design: Design, bed: ParticleBed) -> Design:
+    """The design whose payload carries, rigidly, the inertia its bed's representative cells
+    leave out (:func:`spread_inertia`): the structure the coupled simulator adds the bed to.
+    The design itself where nothing is left out."""
+    extra = spread_inertia(design, bed)
+    if not extra.any():
+        return design
+    p = design.payload
+    return dataclasses.replace(design, payload=dataclasses.replace(
+        p, inertia_kgm2=tuple(map(tuple, np.array(p.inertia_kgm2) + extra))))
+
+
 def locked_bed_design(design: Design) -> Design:
     """The design with its particle bed locked: the settled particles of its fill, rigidly
     fixed to the top platform, added to the payload (mass, CM height, inertia about the new
@@ -486,10 +526,11 @@ def locked_bed_design(design: Design) -> Design:
     0.1 mm or less above), which the payload's axisymmetric CM leaves out."""
     from mgsp_core.structure.geometry import RigidBody
 
-    p = design.payload
+    bed = bed_from_design(design)
+    p = carried_design(design, bed).payload
     nominal = RigidBody(p.mass_kg, np.array([0.0, 0.0, design.geometry.height_m + p.cm_height_m]),
                         np.array(p.inertia_kgm2))
-    total = nominal + bed_from_design(design).rigid_body()
+    total = nominal + bed.rigid_body()
     payload = dataclasses.replace(p, mass_kg=total.mass_kg, inertia_kgm2=tuple(map(tuple, total.inertia_kgm2)),
                                   cm_height_m=float(total.cm_m[2] - design.geometry.height_m))
     return dataclasses.replace(design, payload=payload,

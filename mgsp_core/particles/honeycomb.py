@@ -14,7 +14,10 @@ cells (each cluster's most central cell), with weights (initially the cluster si
 corrected so that the weighted count and the weighted first and second moments of the
 cell centres equal the full honeycomb's.  With identical particle load in every cell this
 makes the mass, the first moments and the inertia tensor about the platform centre equal
-to those of the full load (to rounding), for every ``K >= 7``.
+to those of the full load (to rounding), for every ``K >= 7``.  ``K = 1`` is the centre
+cell standing for every cell (weight: their number): the count and, on a layout centred on
+that cell, the first moments match; the cells' spread about the centre does not, and
+:func:`mgsp_core.particles.bed.carried_design` carries it rigidly.
 """
 
 from __future__ import annotations
@@ -179,17 +182,21 @@ def representative_cells(layout: HoneycombLayout, k: int) -> tuple[np.ndarray, n
     """Indices (k,) into the layout's cells and their weights (k,), summing to n_cells.
 
     ``k = 0`` (or ``k >= n_cells``) gives every cell with weight 1.  For ``k >= 7`` the
-    weighted count, first and second moments of the centres equal the full layout's.
+    weighted count, first and second moments of the centres equal the full layout's; ``k = 1``
+    is the most central cell with weight ``n_cells`` (the count only).
     """
     n = layout.n_cells
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
         raise InputError(f"particles.representative_cells = {k!r}: must be an integer >= 0")
     if k == 0 or k >= n:
         return np.arange(n), np.ones(n)
-    if k < MIN_REPRESENTATIVE_CELLS:
-        raise InputError(f"particles.representative_cells = {k!r}: must be 0 (every cell) or >= "
-                         f"{MIN_REPRESENTATIVE_CELLS} (mass and inertia matching needs them)")
+    if 1 < k < MIN_REPRESENTATIVE_CELLS:
+        raise InputError(f"particles.representative_cells = {k!r}: must be 0 (every cell), 1 (one "
+                         f"cell for all) or >= {MIN_REPRESENTATIVE_CELLS} (mass and inertia matching "
+                         f"needs them)")
     c = layout.centres_m
+    if k == 1:
+        return np.array([int(np.argmin(np.hypot(c[:, 0], c[:, 1])))]), np.array([float(n)])
     r_disc = float(np.max(np.hypot(c[:, 0], c[:, 1])))
     idx, w0 = _cluster(c, k, r_disc)
     return idx, _match_moments(c, idx, w0, r_disc)
