@@ -122,6 +122,20 @@ def test_step_wall_speed_kernel_equals_its_matrix_form(reduced):
     assert speed == pytest.approx(np.linalg.norm(v_top[:3]) + np.linalg.norm(v_top[3:]) * reach, rel=1e-12)
 
 
+def test_leg_response_is_the_reduced_models_leg_maps(design, reduced):
+    """The kernel's strokes and largest hinge bending are the maps' products, to rounding."""
+    sim = CoupledSimulator(design, reduced)
+    rng = np.random.default_rng(3)
+    sim.q[:] = 1e-6 * rng.normal(size=sim.q.size)
+    sim.base[0] = 1e-5 * rng.normal(size=6)
+    stroke, hinge = sim.leg_response()
+    dq, xb = sim.q - sim.q_eq, sim.base[0]
+    np.testing.assert_allclose(stroke, reduced.stroke_modal @ dq + reduced.stroke_rigid @ xb, rtol=1e-12,
+                               atol=1e-12 * np.abs(stroke).max())
+    bend = reduced.hinge_modal @ dq + reduced.hinge_rigid @ xb
+    assert hinge == pytest.approx(np.sqrt((bend * bend).sum(axis=1)).max(), rel=1e-12)
+
+
 def test_leg_response_equals_the_linear_model(design):
     """The simulator's bellows strokes and largest hinge bending under a steady 30 Hz X sine
     (zeta = 0.05 to settle) equal the linear model's, leg_transmissibility x amplitude (1 %)."""

@@ -283,6 +283,34 @@ def step_wall_speed(phi_top, rigid_top, qd, inp, h, reach_m, v_top):
 
 
 @njit(cache=True)
+def leg_response(stroke_modal, stroke_rigid, hinge_modal, hinge_rigid, q, q_eq, xb, stroke):
+    """The bellows' elongations into stroke (6,) [m] and the largest bending rotation across a
+    flexural hinge [rad] (returned), both from equilibrium: the modal maps (6, n), (12, 3, n)
+    times q - q_eq (n,) plus the rigid maps (6, 6), (12, 3, 6) times the base displacement xb
+    (6,) [m, rad] (:class:`mgsp_core.structure.modal.ReducedModel`)."""
+    n = q.shape[0]
+    for i in range(stroke_modal.shape[0]):
+        s = 0.0
+        for m in range(n):
+            s += stroke_modal[i, m] * (q[m] - q_eq[m])
+        for k in range(6):
+            s += stroke_rigid[i, k] * xb[k]
+        stroke[i] = s
+    worst = 0.0
+    for h in range(hinge_modal.shape[0]):
+        r2 = 0.0
+        for a in range(3):
+            s = 0.0
+            for m in range(n):
+                s += hinge_modal[h, a, m] * (q[m] - q_eq[m])
+            for k in range(6):
+                s += hinge_rigid[h, a, k] * xb[k]
+            r2 += s * s
+        worst = max(worst, r2)
+    return math.sqrt(worst)
+
+
+@njit(cache=True)
 def contact_count(bed, prm):
     """Number of particle-particle and particle-wall contacts at the last DEM step."""
     n_c = 0

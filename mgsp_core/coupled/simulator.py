@@ -285,11 +285,10 @@ class CoupledSimulator:
     def leg_response(self) -> tuple[np.ndarray, float]:
         """The bellows' elongations (6,) [m] and the largest bending rotation across a flexural
         hinge [rad], both from equilibrium (the sag under gravity excluded), now."""
-        dq = self.q - self.q_eq
-        xb = self.base[0]
-        stroke = self.rm.stroke_modal @ dq + self.rm.stroke_rigid @ xb
-        hinge = self.rm.hinge_modal @ dq + self.rm.hinge_rigid @ xb
-        return stroke, float(np.sqrt((hinge * hinge).sum(axis=1)).max())
+        rm, stroke = self.rm, np.empty(6)
+        hinge = ck.leg_response(rm.stroke_modal, rm.stroke_rigid, rm.hinge_modal, rm.hinge_rigid,
+                                self.q, self.q_eq, self.base[0], stroke)
+        return stroke, hinge
 
     def structure_energy(self) -> float:
         """Kinetic (absolute) plus strain energy of the structure [J]."""
