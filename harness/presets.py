@@ -574,9 +574,10 @@ def jammed(parameters: dict) -> bool:
     particle diameter above it (:attr:`mgsp_core.particles.bed.ParticleBed.headroom_m`): no
     particle can rise over another, so a vertical input shakes the bed as a block whatever its
     packing, and one cell stands for all (measured: Z at 93 % fill, 0.35 mm of headroom for
-    2 mm balls, one cell within 0.9 % of 7 on every resonant step over three packings; at 75 %,
-    2.8 mm, one cell put the peak 3-9 % above 7: docs/studies/speed-levers.md, sixteenth
-    session). False without particles."""
+    2 mm balls, one cell within 1.6 % of 7 on every resonant step over three packings, the
+    whole case within 1.7 %; at 75 %, 2.8 mm, one cell put the peak up to 3 % above 7 and a
+    step 11 % off: docs/studies/speed-levers.md, sixteenth session). False without
+    particles."""
     return _jammed(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 
@@ -675,8 +676,8 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: simulate 7 cells, the fewest that match the bed's mass and inertia (`alike_cells`; since
 #: 2026-12-22, half the DEM of 14; measured on whole cases in docs/studies/speed-levers.md,
 #: fourteenth session; not X: its peak at 93 % fill moved -5.0 % at 7 cells), and one cell
-#: for all where the bed is jammed (:func:`jammed`: 93 % fill; since 2026-12-24, 0.21 of the
-#: resonant steps' CPU time, sixteenth session).
+#: for all where the bed is jammed (:func:`jammed`: 93 % fill; since 2026-12-24, 0.40 of the
+#: 7 cells' CPU time for the whole case, 0.21 on its resonant steps, sixteenth session).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
