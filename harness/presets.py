@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mgsp_core.config import MIN_REPRESENTATIVE_CELLS, STANDARD_GRAVITY_M_S2
+from mgsp_core.config import STANDARD_GRAVITY_M_S2, check_cell_count
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS, design_from_parameters
 from mgsp_core.validation import (
     InputError,
@@ -498,13 +498,6 @@ class SweepSettings:
         return d
 
 
-def _check_cells(name: str, value) -> None:
-    """`alike_cells`: 0, 1 or at least MIN_REPRESENTATIVE_CELLS."""
-    if 1 < check_integer(name, value, 0) < MIN_REPRESENTATIVE_CELLS:
-        fail(name, value, f"must be 0 (each case its own count), 1 (one cell for all) or >= "
-                          f"{MIN_REPRESENTATIVE_CELLS} (mass and inertia matching needs them)")
-
-
 #: the scalar settings' checks (the rest, which relate settings, are in SweepSettings.validated)
 _FIELD_CHECKS = {
     **dict.fromkeys(("f_start", "f_end", "sweep_duration_s", "output_interval_s", "amplitude_m",
@@ -514,7 +507,7 @@ _FIELD_CHECKS = {
     "settle_tolerance": lambda name, v: check_range(name, v, 0.0, 1.0, hi_open=True),
     "step_fh": lambda name, v: check_range(name, v, 0.0, 0.5, lo_open=True, hi_open=True),  # below Nyquist
     "n_segments": lambda name, v: check_integer(name, v, 1),
-    "alike_cells": _check_cells,
+    "alike_cells": lambda name, v: check_cell_count(name, v, zero="each case its own count"),
     "step_runs": lambda name, v: check_integer(name, v, 1),
     "jobs": lambda name, v: check_integer(name, v, 1),
 }

@@ -43,6 +43,7 @@ __all__ = [
     "DesignTargets",
     "Particles",
     "MIN_REPRESENTATIVE_CELLS",
+    "check_cell_count",
     "Design",
     "default_design",
     "load_design",
@@ -315,6 +316,17 @@ OVERLAP_BOUND = 0.05
 MIN_REPRESENTATIVE_CELLS = 7
 
 
+def check_cell_count(name: str, value, zero: str = "every cell") -> int:
+    """`value` as a count of representative cells: an integer, 0 (meaning `zero`), 1 (one cell
+    for all) or at least :data:`MIN_REPRESENTATIVE_CELLS`; else :class:`InputError` naming
+    `name`."""
+    k = check_integer(name, value, 0)
+    if 1 < k < MIN_REPRESENTATIVE_CELLS:
+        fail(name, value, f"must be 0 ({zero}), 1 (one cell for all) or >= {MIN_REPRESENTATIVE_CELLS} "
+                          f"(mass and inertia matching needs them)")
+    return k
+
+
 @dataclass(frozen=True)
 class Particles:
     """Damping particles in the honeycomb cells (steel balls; modulus softened for DEM).
@@ -373,11 +385,7 @@ class Particles:
         check_non_negative("particles.friction", self.friction)
         check_non_negative("particles.wall_friction", self.wall_friction)
         check_non_negative("particles.rolling_friction", self.rolling_friction)
-        check_integer("particles.representative_cells", self.representative_cells, 0)
-        if 1 < self.representative_cells < MIN_REPRESENTATIVE_CELLS:
-            fail("particles.representative_cells", self.representative_cells,
-                 f"must be 0 (every cell), 1 (one cell for all) or >= {MIN_REPRESENTATIVE_CELLS} "
-                 f"(mass and inertia matching needs them)")
+        check_cell_count("particles.representative_cells", self.representative_cells)
         check_integer("particles.seed", self.seed, 0, 2**63 - 1)
         check_non_negative("particles.time_step_s", self.time_step_s)
         check_range("particles.sleep_fraction", self.sleep_fraction, 0.0, 1.0)

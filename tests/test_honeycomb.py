@@ -80,12 +80,10 @@ def test_representative_weights_match_mass_first_moments_and_inertia(layout, k):
     assert np.max(np.abs(rep[2] - full[2])) <= 5e-3 * np.max(np.abs(full[2])), "inertia"
 
 
-def test_one_cell_for_all_matches_mass_and_first_moments_not_the_spread(layout, design):
+def test_one_cell_for_all_matches_mass_and_first_moments_not_the_spread(layout):
     """One representative: the centre cell, weighted by the number of cells; the mass and
     (on this layout, centred on that cell) the first moments match, the inertia lacks the
-    cells' spread, which bed.spread_inertia supplies (its sum restores the full inertia)."""
-    from mgsp_core.particles.bed import spread_inertia
-
+    cells' spread, which honeycomb.spread_inertia supplies (its sum restores the full inertia)."""
     rng = np.random.default_rng(1)
     bed = np.column_stack([rng.uniform(-3e-3, 3e-3, 40), rng.uniform(-3e-3, 3e-3, 40),
                            rng.uniform(-4e-3, 0.0, 40)])
@@ -99,12 +97,7 @@ def test_one_cell_for_all_matches_mass_and_first_moments_not_the_spread(layout, 
     assert np.max(np.abs(rep[1] - full[1])) <= 1e-9 * full[0] * r, "first moments"
     assert np.max(np.abs(rep[2] - full[2])) > 0.5 * np.max(np.abs(full[2])), "the spread is most of it"
 
-    class OneCell:  # what spread_inertia reads of a bed
-        n_cells = 1
-        cell_centres_m = layout.centres_m[idx]
-        represented_mass_kg = rep[0]
-
-    spread = spread_inertia(design, OneCell())
+    spread = honeycomb.spread_inertia(layout.centres_m, layout.centres_m[idx[0]], rep[0] / layout.n_cells)
     assert np.max(np.abs(rep[2] + spread - full[2])) <= 1e-9 * np.max(np.abs(full[2]))
 
 

@@ -171,7 +171,7 @@ def test_one_cell_for_all_carries_the_spread_of_the_cells_rigidly(design):
     (rolling friction 0.2, so that sideways walls let the cell sleep; 15 Hz, 1e-4 rad from
     rest) moves the payload as that locked bed does, to 2e-4 of its largest rotation
     (measured 6.6e-5; without the carried spread 1.4e-2)."""
-    from mgsp_core.particles.bed import carried_design, locked_bed_design, spread_inertia
+    from mgsp_core.particles.bed import carried_design, locked_bed_design
 
     def with_cells(k, **kw):
         return dataclasses.replace(design, particles=dataclasses.replace(
@@ -183,7 +183,7 @@ def test_one_cell_for_all_carries_the_spread_of_the_cells_rigidly(design):
     assert np.abs(i1 - i7).max() <= 5e-4 * np.abs(i7).max()
     d = with_cells(1, rolling_friction=0.2)
     sim = CoupledSimulator(d)
-    spread = spread_inertia(d, sim.bed)
+    spread = sim.bed.spread_inertia_kgm2
     assert spread[0, 0] >= 0.02 * i7[0, 0]
     assert carried_design(with_cells(7), bed_from_design(with_cells(7))) == with_cells(7)
     y, asleep = _drive(sim, 15.0, 1e-4, 0.3, 3)

@@ -87,7 +87,7 @@ class CoupledSimulator:
         if design.particles.fill_fraction > 0.0:
             from mgsp_core.particles.bed import bed_from_design
 
-            self.bed = bed_from_design(design, frame_origin_m=np.array([0.0, 0.0, design.geometry.height_m]))
+            self.bed = bed_from_design(design)
         if reduced is None:
             from mgsp_core.particles.bed import carried_design
 

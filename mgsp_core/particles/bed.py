@@ -34,7 +34,7 @@ from mgsp_core.particles import kernels as dk
 from mgsp_core.validation import InputError
 
 __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "contact_parameters",
-           "ParticleBed", "build_bed", "bed_from_design", "carried_design", "patch_bed", "spread_inertia", "SETTLE_RESTITUTION",
+           "ParticleBed", "build_bed", "bed_from_design", "carried_design", "patch_bed", "SETTLE_RESTITUTION",
            "MAX_DISTINCT_PACKINGS", "PARALLEL_MIN_PARTICLES"]
 
 #: restitution used while settling a bed (dissipative, to come to rest quickly)
@@ -286,6 +286,11 @@ class ParticleBed:
         Kernel parameters.
     cell_centres_m : ndarray (C,2)
         Simulated cells' centres in the platform frame [m].
+    spread_inertia_kgm2 : ndarray (3,3)
+        Inertia of the represented particles that the simulated cells leave out [kg m^2]:
+        zeros, but for one cell standing for all (:func:`bed_from_design`,
+        :func:`mgsp_core.particles.honeycomb.spread_inertia`), which
+        :func:`carried_design` hands to the structure.
     """
 
     def __init__(self, arrays, geom, prm, cell_centres_m, particles_per_cell, bed_height_m,
@@ -305,6 +310,7 @@ class ParticleBed:
         self.wall_thickness_m = wall_thickness_m
         self.cell_size_m = cell_size_m
         self.settle_time_s = settle_time_s
+        self.spread_inertia_kgm2 = np.zeros((3, 3))
 
     # --- sizes -----------------------------------------------------------------------
     @property
@@ -479,37 +485,20 @@ def bed_from_design(design: Design, fill: float | None = None,
     layout = honeycomb.honeycomb_layout(design.top_platform, design.geometry)
     idx, w = honeycomb.representative_cells(layout, k)
     origin = (0.0, 0.0, design.geometry.height_m) if frame_origin_m is None else frame_origin_m
-    return build_bed(p, design.top_platform, layout.centres_m[idx], w,
-                     layout.orientation_rad[idx], origin, design.structure.gravity_m_s2,
-                     impact_speed_m_s)
-
-
-def spread_inertia(design: Design, bed: ParticleBed) -> np.ndarray:
-    """(3, 3) inertia [kg m^2] of the bed's particles that its representative cells leave out
-    when one cell stands for all (``representative_cells`` 1): the cells' spread about the
-    platform centre, each holding the represented cell's load, which the one cell's weight
-    puts at its own centre; zeros otherwise (the cells match the moments, or every cell is
-    simulated). Mass and first moments match on a layout centred on its centre cell (the
-    built-in one: 901 cells, centroid within 1e-18 m)."""
-    if bed.n_cells != 1:
-        return np.zeros((3, 3))
-    layout = honeycomb.honeycomb_layout(design.top_platform, design.geometry)
-    if layout.n_cells == 1:
-        return np.zeros((3, 3))
-    cell_mass = bed.represented_mass_kg / layout.n_cells
-    c = np.zeros((layout.n_cells, 3))
-    c[:, :2] = layout.centres_m
-    c0 = np.zeros(3)
-    c0[:2] = bed.cell_centres_m[0]
-    j = cell_mass * (c.T @ c - layout.n_cells * np.outer(c0, c0))  # second moments sum m r r^T
-    return np.eye(3) * np.trace(j) - j
+    bed = build_bed(p, design.top_platform, layout.centres_m[idx], w,
+                    layout.orientation_rad[idx], origin, design.structure.gravity_m_s2,
+                    impact_speed_m_s)
+    if idx.size == 1:  # one cell for all: the cells' spread about it is left out
+        bed.spread_inertia_kgm2 = honeycomb.spread_inertia(layout.centres_m, layout.centres_m[idx[0]],
+                                                           bed.represented_mass_kg / layout.n_cells)
+    return bed
 
 
 def carried_design(design: Design, bed: ParticleBed) -> Design:
     """The design whose payload carries, rigidly, the inertia its bed's representative cells
-    leave out (:func:`spread_inertia`): the structure the coupled simulator adds the bed to.
-    The design itself where nothing is left out."""
-    extra = spread_inertia(design, bed)
+    leave out (:attr:`ParticleBed.spread_inertia_kgm2`): the structure the coupled simulator
+    adds the bed to. The design itself where nothing is left out."""
+    extra = bed.spread_inertia_kgm2
     if not extra.any():
         return design
     p = design.payload

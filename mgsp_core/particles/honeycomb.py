@@ -16,8 +16,9 @@ cell centres equal the full honeycomb's.  With identical particle load in every 
 makes the mass, the first moments and the inertia tensor about the platform centre equal
 to those of the full load (to rounding), for every ``K >= 7``.  ``K = 1`` is the centre
 cell standing for every cell (weight: their number): the count and, on a layout centred on
-that cell, the first moments match; the cells' spread about the centre does not, and
-:func:`mgsp_core.particles.bed.carried_design` carries it rigidly.
+that cell, the first moments match; the cells' spread about the centre does not
+(:func:`spread_inertia`), and :func:`mgsp_core.particles.bed.carried_design` carries it
+rigidly.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mgsp_core.config import MIN_REPRESENTATIVE_CELLS, Geometry, TopPlatform
+from mgsp_core.config import Geometry, TopPlatform, check_cell_count
 from mgsp_core.structure.geometry import joint_points
 from mgsp_core.validation import InputError
 
 __all__ = ["HoneycombLayout", "honeycomb_layout", "inner_apothem_m", "hexagon_area_m2", "wall_normals",
-           "representative_cells", "load_moments", "patch_cells"]
+           "representative_cells", "spread_inertia", "load_moments", "patch_cells"]
 
 
 def inner_apothem_m(top: TopPlatform) -> float:
@@ -190,10 +191,7 @@ def representative_cells(layout: HoneycombLayout, k: int) -> tuple[np.ndarray, n
         raise InputError(f"particles.representative_cells = {k!r}: must be an integer >= 0")
     if k == 0 or k >= n:
         return np.arange(n), np.ones(n)
-    if 1 < k < MIN_REPRESENTATIVE_CELLS:
-        raise InputError(f"particles.representative_cells = {k!r}: must be 0 (every cell), 1 (one "
-                         f"cell for all) or >= {MIN_REPRESENTATIVE_CELLS} (mass and inertia matching "
-                         f"needs them)")
+    check_cell_count("particles.representative_cells", k)
     c = layout.centres_m
     if k == 1:
         return np.array([int(np.argmin(np.hypot(c[:, 0], c[:, 1])))]), np.array([float(n)])
@@ -248,6 +246,21 @@ def _match_moments(c: np.ndarray, idx: np.ndarray, w0: np.ndarray, r_disc: float
         res = lsq_linear(aa, bb, bounds=(0.05, np.inf), method="bvls", tol=1e-14)
         w = res.x * w0
     return w
+
+
+def spread_inertia(centres_m: np.ndarray, centre_m: np.ndarray, cell_load_kg: float) -> np.ndarray:
+    """(3, 3) inertia [kg m^2] about the platform centre of a load `cell_load_kg` [kg] in every
+    cell at `centres_m` (n, 2) [m], beyond the same loads all at `centre_m` (2,) [m]: what one
+    representative cell leaves out of the cells' spread (its weight puts them at its own
+    centre). Mass and first moments match where the centres' mean is `centre_m` (the
+    built-in layout: 901 cells, centroid within 1e-18 m of its centre cell)."""
+    n = centres_m.shape[0]
+    c = np.zeros((n, 3))
+    c[:, :2] = centres_m
+    c0 = np.zeros(3)
+    c0[:2] = centre_m
+    j = cell_load_kg * (c.T @ c - n * np.outer(c0, c0))  # second moments sum m r r^T
+    return np.eye(3) * np.trace(j) - j
 
 
 def load_moments(centres_m: np.ndarray, weights: np.ndarray, local_xyz_m: np.ndarray,
