@@ -4,10 +4,12 @@
 
 The coupled simulator at zero fill (the design's own damping, 1/600) is driven on one input
 axis by a sine of 1e-5 m (or rad) with a 0.1 s start taper, for 0.6 s, at communication
-steps h with f h from 6e-4 to 1.2e-2; the fundamental of the direct output over the last
+steps h with f h from 2e-3 to 1.2e-2; the fundamental of the direct output over the last
 0.2 s, over that of the input, is compared with the same run at h = 2 us. Both runs carry the
 same start transient, so their difference is the step's own error: the base motion
-extrapolated over each step (Taylor series, the jerk from the previous step). Prints a
+extrapolated over each step (Taylor series, the jerk and snap of the quadratic through the
+last three steps' starting accelerations; until 2026-12-24 the jerk of the line through the
+last two, whose error went as (f h)^2 instead of (f h)^3). Prints a
 Markdown table of ``|H_h / H_2us - 1|`` per frequency and f h (docs/studies/step-size.md
 holds a run); python-control's steady |H| is printed beside it for scale.
 """
@@ -28,7 +30,7 @@ from mgsp_core.structure.linear import transmissibility
 from mgsp_core.structure.modal import reduced_model
 
 FREQUENCIES_HZ = (10.0, 30.0, 60.0, 100.0, 300.0)
-FH = (6e-4, 2e-3, 3e-3, 6e-3, 1.2e-2)
+FH = (2e-3, 4e-3, 6e-3, 8e-3, 1.2e-2)
 REFERENCE_STEP_S, AMPLITUDE, RECORD_S, FIT_S, RAMP_S = 2e-6, 1e-5, 0.6, 0.2, 0.1
 
 

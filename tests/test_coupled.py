@@ -5,7 +5,7 @@ import math
 import control
 import numpy as np
 import pytest
-from conftest import fit, tapered_sine
+from conftest import assert_close, fit, tapered_sine
 
 from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 from mgsp_core.structure.linear import displacement_system
@@ -166,3 +166,49 @@ def test_leg_response_equals_the_linear_model(design):
     components = amp * np.abs(hinge_ref[:, :, 0, 0])
     assert components.max() <= peak * (1 + 1e-2)
     assert peak <= np.sqrt((components**2).sum(axis=1)).max() * (1 + 1e-2)
+
+
+def test_base_derivatives_are_the_quadratics_through_the_last_three_accelerations():
+    """Jerk and snap of the base extrapolation: exact for an acceleration quadratic in time,
+    over unequal steps; the line through two steps on the second step, nothing on the first."""
+    from mgsp_core.coupled.kernels import base_derivatives
+
+    rng = np.random.default_rng(3)
+    c0, c1, c2 = rng.normal(size=(3, 6))
+    t0, h1, h2 = 0.37, 2e-5, 7e-5
+    acc = lambda t: c0 + c1 * t + c2 * t * t  # noqa: E731
+    base = np.zeros((5, 6))
+    base[2], base[3], base[4] = acc(t0), acc(t0 - h1), acc(t0 - h1 - h2)
+    jerk, snap = np.empty(6), np.empty(6)
+    base_derivatives(base, np.array([t0, h1, h2]), jerk, snap)
+    assert_close(jerk, c1 + 2.0 * c2 * t0, rtol=1e-6, quantity="jerk of a quadratic")
+    assert_close(snap, 2.0 * c2, rtol=1e-5, quantity="snap of a quadratic")
+    base_derivatives(base, np.array([t0, h1, 0.0]), jerk, snap)
+    np.testing.assert_array_equal(jerk, (base[2] - base[3]) / h1)
+    assert np.all(snap == 0.0)
+    base_derivatives(base, np.zeros(3), jerk, snap)
+    assert np.all(jerk == 0.0) and np.all(snap == 0.0)
+
+
+def test_base_extrapolation_error_is_third_order_in_the_step(design, reduced):
+    """Z at 300 Hz, zero fill, where |H| is about 0.009 and the extrapolation's error shows
+    most: the direct |H| at f h = 1.2e-2 and 6e-3 against f h = 1e-3 (docs/studies/step-size.md).
+    Halving the step divides the error by about 8 (by 4 for the line the kernel used before
+    2026-12-24), and at f h = 6e-3 (STEP_FH) it stays within 0.5 %."""
+    from harness.excitation import ContinuousSine
+    from harness.frf import fundamental
+
+    f = 300.0
+
+    def h_direct(fh):
+        h = fh / f
+        block = ContinuousSine(f, h, 1e-5, "displacement", 0.05).dwell(0.25)
+        y = CoupledSimulator(design, reduced).drive_axis(
+            h, 2, np.vstack([block.displacement, block.velocity, block.acceleration]))[2]
+        w = block.time >= 0.15
+        return fundamental(block.time[w] + h, y[w], f)[0] / fundamental(block.time[w], block.displacement[w], f)[0]
+
+    ref = h_direct(1e-3)
+    coarse, fine = (abs(h_direct(fh) / ref - 1.0) for fh in (1.2e-2, 6e-3))
+    assert 6.0 < coarse / fine < 10.0, f"error ratio {coarse / fine:.3g} for a halved step"
+    assert fine < 5e-3, f"|H| error {fine:.3g} at f h = 6e-3"

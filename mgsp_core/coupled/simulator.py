@@ -1,11 +1,12 @@
 """The coupled FEM-DEM simulator: the reduced structure and the particle beds advanced together.
 
 The paper's Eqs. 4-6 solved together. The modal equations are integrated exactly over each
-sub-step (first-order hold on the base acceleration, the particle wrench held), the particles
+sub-step (second-order hold on the base acceleration, the particle wrench held), the particles
 by velocity Verlet with their own small step; both are sub-stepped inside each communication
 step. Base motion comes in as displacement, velocity and acceleration of the rigid base
 (6 DOF each) at the step start and is extrapolated inside the step by Taylor series, with the
-jerk taken from the previous step's acceleration (zero on the first step).
+jerk and snap of the quadratic through the last three steps' starting accelerations (the line
+through two on the second step, none on the first).
 
 Outputs are measured from the static equilibrium reached at initialisation: the particles
 settled in their cells, the platform sagged under their weight and the two relaxed together,
@@ -104,8 +105,8 @@ class CoupledSimulator:
         self._model = (self._om2, self._c, self._phi, self._rig, self._part, self._mr)
         self._disc_cache: dict[float, tuple] = {}
         # the state (see get_state)
-        self.clock = np.zeros(2)  # [time, previous step size] [s]
-        self.base = np.zeros((4, 6))  # base [x, v, a, previous a] at the current time
+        self.clock = np.zeros(3)  # [time, the last two step sizes] [s]
+        self.base = np.zeros((5, 6))  # base [x, v, a, the last two steps' starting a] now
         self.q = np.zeros(n)
         self.qd = np.zeros(n)
         self.wrench = np.zeros(6)
@@ -114,7 +115,7 @@ class CoupledSimulator:
         self.q_eq = np.zeros(n)
         self.wrench_eq = np.zeros(6)
         # scratch
-        self._work = np.zeros((12, max(6, n)))
+        self._work = np.zeros((15, max(6, n)))
         self._inp = np.zeros((3, 6))
         self._v_top = np.zeros(6)
         self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
