@@ -67,11 +67,13 @@ EXACT_RESOLUTION_HZ = 1e-3
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 #: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
-#: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): at zero fill
-#: the coupled simulator's direct |H| at f h = 2e-3 lies within 2.5e-4 of a 2 us step's at
-#: 10-60 Hz, 9e-4 at 100 Hz and 1.5e-2 at 300 Hz, on X, Z, thetaX and thetaZ; the error grows
-#: as (f h)^2 and, relative to |H|, where |H| is small (docs/studies/step-size.md)
-STEP_FH = 2e-3
+#: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): the base
+#: motion's extrapolation errs as (f h)^3 and, relative to |H|, most where |H| is small; at
+#: zero fill the coupled simulator's direct |H| at f h = 6e-3 lies within 2.2e-3 (Z) to
+#: 5.3e-3 (thetaZ) of a 2 us step's at 300 Hz, against 6.7e-3 to 1.5e-2 at the f h = 2e-3
+#: taken until 2026-12-24, when the extrapolation's error went as (f h)^2
+#: (docs/studies/step-size.md)
+STEP_FH = 6e-3
 #: longest communication step of a stepped sine [s]: the FMU's default (and the longest
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
@@ -452,8 +454,8 @@ class SweepSettings:
         longest whole number of the FMU's DEM steps within it. The coupled step cuts a
         communication step into the fewest equal DEM steps no longer than the DEM's own, so
         2e-5 s would take 7 of 2.86 us where the DEM asks for 3.24 us (13 % more DEM steps);
-        6 of 3.24 us take 1.95e-5 s. The paper preset's 30 Hz step runs at 20 DEM steps,
-        6.5e-5 s, its 300 Hz step at 2, 6.5e-6 s."""
+        6 of 3.24 us take 1.95e-5 s. The paper preset's steps up to 55 Hz run at 30 DEM
+        steps, 9.7e-5 s, its 300 Hz step at 6, 1.95e-5 s."""
         h = self.output_interval_s
         if frequency is not None:
             h = max(h, min(self.step_fh / frequency, MAX_STEP_S))
@@ -674,9 +676,10 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
-#: from 6.7e-6 s at 300 Hz to 1e-4 s at 20 Hz and below (:meth:`SweepSettings.communication_step`):
-#: until 2026-12-22 every step ran at 2e-5 s, f h = 6e-3 at 300 Hz, where the base motion's
-#: extrapolation puts |H| 6.5-15 % off at zero fill (docs/studies/step-size.md).
+#: from 2e-5 s at 300 Hz to 1e-4 s at 60 Hz and below (:meth:`SweepSettings.communication_step`):
+#: until 2026-12-22 every step ran at 2e-5 s, where the base motion's linear extrapolation put
+#: |H| at 300 Hz 6.5-15 % off at zero fill; until 2026-12-24 at f h = 2e-3 (1.5 % off); the
+#: quadratic extrapolation since then keeps 2e-5 s within 0.6 % (docs/studies/step-size.md).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],

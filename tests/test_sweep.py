@@ -44,8 +44,8 @@ TINY = SweepSettings(preset="tiny", fills=(0.0,), inputs=("z", "rx"), f_start=5.
     (["--set", "bogus=1"], "unknown setting 'bogus'"),
     (["--grid", "fill_fraction=0.1,0.2"], "sweep fill fractions with 'fills'"),
     (["--set", "representative_cells=2.5"], "representative_cells = 2.5: must be int"),
-    (["--preset", "paper", "--frequencies", "10,80000"],
-     "step frequency = 80000.0: must be below the Nyquist frequency 75000 Hz"),
+    (["--preset", "paper", "--frequencies", "10,30000"],
+     "step frequency = 30000.0: must be below the Nyquist frequency 25000 Hz"),
     (["--excitation", "stepped", "--settle", "0"], "settle_s = 0.0: must be > 0"),
     (["--preset", "paper", "--set", "step_fh=-1e-3"], "step_fh = -0.001: must lie in (0, 0.5)"),
     (["--preset", "paper", "--set", "step_fh=0.5"], "step_fh = 0.5: must lie in (0, 0.5)"),
@@ -93,7 +93,7 @@ def test_communication_step_is_whole_dem_steps(preset):
 def test_a_stepped_case_lengthens_its_communication_step_below_the_top_steps():
     """A step at f runs at the longer of output_interval_s and STEP_FH / f, at most MAX_STEP_S,
     in the longest whole number of DEM steps within it with particles: at the paper preset's
-    steps f h stays within STEP_FH (30 Hz: 20 DEM steps)."""
+    steps f h stays within STEP_FH (60 Hz and below: 30 DEM steps, MAX_STEP_S's whole number)."""
     import math
 
     from harness.presets import MAX_STEP_S, fmu_design
@@ -103,7 +103,7 @@ def test_a_stepped_case_lengthens_its_communication_step_below_the_top_steps():
     s = PAPER.validated()
     bare = Case("z", 0.0).parameters(s)
     assert s.output_interval_s == STEP_FH / 300.0
-    for f, h in ((300.0, STEP_FH / 300.0), (100.0, STEP_FH / 100.0), (30.0, STEP_FH / 30.0), (10.0, MAX_STEP_S)):
+    for f, h in ((300.0, STEP_FH / 300.0), (100.0, STEP_FH / 100.0), (30.0, MAX_STEP_S), (10.0, MAX_STEP_S)):
         assert s.communication_step(bare, f) == pytest.approx(h, rel=1e-15), f
     params = Case("z", 0.93).parameters(s)
     dt = bed_from_design(fmu_design(params)).dt
@@ -114,7 +114,7 @@ def test_a_stepped_case_lengthens_its_communication_step_below_the_top_steps():
         assert h == pytest.approx(n * dt, rel=1e-12), "whole DEM steps"
         assert h >= top and (f * h <= STEP_FH * (1 + 1e-12) or h == top) and h <= MAX_STEP_S
         assert h + dt > min(max(s.output_interval_s, STEP_FH / f), MAX_STEP_S), "the longest within"
-    assert s.communication_step(params, 30.0) == pytest.approx(20 * dt, rel=1e-12)
+    assert s.communication_step(params, 30.0) == pytest.approx(30 * dt, rel=1e-12)
 
 
 def test_cli_rejects_unknown_preset(capsys):
@@ -130,8 +130,8 @@ def test_presets_are_valid_and_paper_grid():
         assert v.inputs == ("x", "z", "rx", "rz")
         lo, hi = v.band_hz
         assert 5.0 <= lo < 30.0 < hi <= 300.0, "the band holds the suspension modes"
-        # f h = 6e-3 puts |H| 0.2 % off at 60 Hz, 6.5-15 % at 300 Hz (docs/studies/step-size.md)
-        assert hi * v.output_interval_s <= (6e-3 if v.excitation == "swept" else STEP_FH * (1 + 1e-12))
+        # the highest frequency's f h within 6e-3: |H| within 0.6 % there (docs/studies/step-size.md)
+        assert hi * v.output_interval_s <= 6e-3 * (1 + 1e-12)
         assert len(cases(v)) == 20
     assert QUICK.digest() != PAPER.digest()
     assert PAPER.band_hz == (5.0, 300.0), "the paper's band"
@@ -554,7 +554,7 @@ def test_acceleration_level_drives_the_fmu(cache):
                       parameters={"structural_damping_ratio": 0.05}, jobs=1).validated()
     with FmuMaster(ensure_fmu(cache)) as master:
         m = _run_stepped(Case("z", 0.0, level=0.2), s, master)
-    cycle = int(round(1 / f / s.output_interval_s))
+    cycle = int(round(1 / f / m.communication_step_s))
 
     def steady(name):  # amplitude over the last cycle
         last = m.outputs[name][-cycle:]
