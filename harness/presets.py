@@ -70,7 +70,7 @@ STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 #: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): the base
 #: motion's extrapolation errs as (f h)^3 and, relative to |H|, most where |H| is small; at
 #: zero fill the coupled simulator's direct |H| at f h = 6e-3 lies within 2.2e-3 (Z) to
-#: 5.3e-3 (thetaZ) of a 2 us step's at 300 Hz, against 6.7e-3 to 1.5e-2 at the f h = 2e-3
+#: 5.0e-3 (thetaZ) of a 2 us step's at 300 Hz, against 6.7e-3 to 1.5e-2 at the f h = 2e-3
 #: taken until 2026-12-24, when the extrapolation's error went as (f h)^2
 #: (docs/studies/step-size.md)
 STEP_FH = 6e-3
@@ -679,7 +679,7 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: from 2e-5 s at 300 Hz to 1e-4 s at 60 Hz and below (:meth:`SweepSettings.communication_step`):
 #: until 2026-12-22 every step ran at 2e-5 s, where the base motion's linear extrapolation put
 #: |H| at 300 Hz 6.5-15 % off at zero fill; until 2026-12-24 at f h = 2e-3 (1.5 % off); the
-#: quadratic extrapolation since then keeps 2e-5 s within 0.6 % (docs/studies/step-size.md).
+#: quadratic extrapolation since then keeps 2e-5 s within 0.5 % (docs/studies/step-size.md).
 PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER_STEPS_HZ,
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],

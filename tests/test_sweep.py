@@ -130,7 +130,7 @@ def test_presets_are_valid_and_paper_grid():
         assert v.inputs == ("x", "z", "rx", "rz")
         lo, hi = v.band_hz
         assert 5.0 <= lo < 30.0 < hi <= 300.0, "the band holds the suspension modes"
-        # the highest frequency's f h within 6e-3: |H| within 0.6 % there (docs/studies/step-size.md)
+        # the highest frequency's f h within 6e-3: |H| within 0.5 % there (docs/studies/step-size.md)
         assert hi * v.output_interval_s <= 6e-3 * (1 + 1e-12)
         assert len(cases(v)) == 20
     assert QUICK.digest() != PAPER.digest()
