@@ -200,6 +200,14 @@ class SweepSettings:
         :data:`mgsp_core.config.MIN_REPRESENTATIVE_CELLS` (the cells that match the bed's
         mass and inertia); 0 = every case its own count, jammed or not. Results record each
         case's count (``representative_cells``).
+    locked_steps : bool
+        Stepped: a case with particles whose input moves every cell alike and vertically
+        (:meth:`alike`) takes the steps at which its locked bed (the particles rigidly added
+        to the payload, :func:`mgsp_core.particles.bed.locked_bed_design`) keeps every cell's
+        walls below the bed's sleep limit, ``particles.sleep_fraction`` of g downward, from
+        that bed's linear model instead of simulating them (:meth:`locked`): the bed rides
+        on its floor there and moves with it. Results say which (``step_locked``). Not with
+        `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
         Local worker processes.
     """
@@ -233,6 +241,7 @@ class SweepSettings:
     parameters: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)
     alike_cells: int = 0
+    locked_steps: bool = False
     jobs: int = 2
 
     # ------------------------------------------------------------ validation
@@ -435,6 +444,10 @@ class SweepSettings:
             # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
             # its cases computed before are not reused (seed 0's are, unchanged)
             d["particle_count"] = "seed 0's column"
+        if not d["locked_steps"]:  # the key of the settings before the field existed
+            d.pop("locked_steps")
+        else:
+            d["locked_rule"] = "vertical at the cells below sleep_fraction g, tilt at the platform radius"
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -463,6 +476,31 @@ class SweepSettings:
             return h
         dt = auto_dem_time_step(parameters)
         return h if dt >= h else math.floor(h / dt + 1e-9) * dt
+
+    def locked(self, parameters: dict, axis: str, frequencies_hz, amplitude: float,
+               amplitude_kind: str = "displacement") -> np.ndarray:
+        """Which steps (bool, one per frequency in `frequencies_hz` [Hz]) of a case with these
+        FMU parameter values on input `axis`, at this base amplitude (:meth:`base_amplitude`:
+        [m or rad], or [m/s^2 or rad/s^2] for ``"acceleration"``), its locked bed answers
+        (`locked_steps`): where the locked bed's steady vertical acceleration at the cells,
+        bounded by the payload's vertical plus its tilt times the top platform's radius,
+        stays below ``particles.sleep_fraction`` of g. All False without `locked_steps`,
+        with a peak refinement, without particles, with sleeping off (``sleep_fraction``
+        0) or for an input that does not move the cells alike and vertically."""
+        f = np.asarray(frequencies_hz, dtype=float)
+        if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
+                or parameters.get("fill_fraction", 0.0) <= 0.0 or not self.alike(parameters, axis)):
+            return np.zeros(f.size, dtype=bool)
+        rm, reach_m, limit = locked_bed_model(parameters)
+        if limit <= 0.0:
+            return np.zeros(f.size, dtype=bool)
+        from mgsp_core.structure.linear import transmissibility
+
+        w2 = (2.0 * np.pi * f) ** 2
+        base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
+        h = np.abs(transmissibility(rm, f)[:, AXES.index(axis), :])
+        bound = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
+        return bound < limit
 
     def alike(self, parameters: dict, axis: str) -> bool:
         """Whether a base input along `axis` moves every cell of the design of these FMU
@@ -511,6 +549,7 @@ _FIELD_CHECKS = {
     "n_segments": lambda name, v: check_integer(name, v, 1),
     "alike_cells": lambda name, v: check_cell_count(name, v, zero="each case its own count"),
     "step_runs": lambda name, v: check_integer(name, v, 1),
+    "locked_steps": lambda name, v: None if isinstance(v, bool) else fail(name, v, "must be true or false"),
     "jobs": lambda name, v: check_integer(name, v, 1),
 }
 
@@ -587,6 +626,27 @@ def _jammed(parameters_json: str, file_digest: str) -> bool:
         return False
     bed = bed_from_design(design, representative=1)
     return bed.headroom_m < design.particles.diameter_m
+
+
+def locked_bed_model(parameters: dict) -> tuple:
+    """(reduced model, reach [m], limit [m/s^2]) of the locked bed of a case with these FMU
+    parameter values (:func:`mgsp_core.particles.bed.locked_bed_design` of its design, its
+    representative cells): the model of :meth:`SweepSettings.locked` and of the steps it
+    answers, the top platform's radius and the bed's downward sleep limit
+    (``particles.sleep_fraction`` times g)."""
+    return _locked_bed_model(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
+
+
+@functools.lru_cache(maxsize=16)
+def _locked_bed_model(parameters_json: str, file_digest: str) -> tuple:
+    """:func:`locked_bed_model` of the FMU parameter values in JSON and the design file's
+    digest (cached: the packing is settled or read and the structure reduced)."""
+    from mgsp_core.particles.bed import locked_bed_design
+    from mgsp_core.structure.modal import reduced_model
+
+    design = fmu_design(json.loads(parameters_json))
+    limit = design.particles.sleep_fraction * design.structure.gravity_m_s2
+    return reduced_model(locked_bed_design(design)), design.top_platform.radius_m, limit
 
 
 @functools.lru_cache(maxsize=64)
@@ -684,7 +744,7 @@ PAPER = SweepSettings(preset="paper", excitation="stepped", frequencies_hz=PAPER
                       settle_s=0.2, measure_s=0.1, settle_tolerance=0.02, max_dwell_s=8.0,
                       transition_s=0.05, output_interval_s=STEP_FH / PAPER_STEPS_HZ[-1],
                       amplitude_m=PRESET_AMPLITUDE_M, amplitude_rad=PRESET_AMPLITUDE_RAD,
-                      parameters={"representative_cells": 14}, alike_cells=7)
+                      parameters={"representative_cells": 14}, alike_cells=7, locked_steps=True)
 
 PRESETS = {"quick": QUICK, "paper": PAPER}
 

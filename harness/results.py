@@ -95,6 +95,7 @@ def assemble(results: dict, settings: SweepSettings):
     if stepped:  # the lines fitted beside each step's fundamental (harness.stepped)
         lines = np.full(shape_case + [np.shape(first["step_lines_hz"])[0], freq.size], np.nan)
     settled = np.zeros(shape_case + [freq.size], dtype=bool)
+    locked = np.zeros(shape_case + [freq.size], dtype=bool)
     measured = np.zeros(shape_case + [freq.size], dtype=bool)
     exact = np.zeros(shape_case, dtype=bool)
     for case, r in results.items():
@@ -111,6 +112,7 @@ def assemble(results: dict, settings: SweepSettings):
             per_step[k][idx + (at,)] = r[k]
         if stepped:
             settled[idx + (at,)] = r["step_settled"]
+            locked[idx + (at,)] = r.get("step_locked", False)  # (absent from cases computed before it)
             lines[idx][:, at] = r["step_lines_hz"]
         measured[idx + (at,)] = True
         exact[idx] = r.get("exact", False)
@@ -142,6 +144,9 @@ def assemble(results: dict, settings: SweepSettings):
         ds["step_settled"] = (dims_step, settled, {
             "long_name": "step settled within the settle tolerance before the longest dwell (False "
                          "where the case has no step, see step_measured)"})
+        ds["step_locked"] = (dims_step, locked, {
+            "long_name": "step computed from the locked bed's linear model (the particles rigidly added "
+                         "to the payload: SweepSettings.locked_steps), not simulated"})
         ds["step_measured"] = (dims_step, measured, {
             "long_name": "the case has a step at this frequency (the axis is the union of the "
                          "cases' steps when peaks are refined; H is nan elsewhere)"})
@@ -503,6 +508,14 @@ def summary_table(ds, grid_point: dict | None = None) -> str:
                             f"(inputs x steps) did "
                             f"not settle within the longest dwell; `step_settled`, `step_uncertainty` and "
                             f"`step_drift` in transmissibility.nc say which and by how much.")
+    if "step_locked" in ds and bool(ds["step_locked"].sel(sel).any()):
+        lock, has = ds["step_locked"].sel(sel), _measured(ds).sel(sel)
+        counts = ", ".join(f"{100 * f:g} %: {int(lock.sel(fill=f).sum())} of {int(has.sel(fill=f).sum())}"
+                           for f in fills if bool(lock.sel(fill=f).any()))
+        rows.append(f"Steps computed from the locked bed's linear model, not simulated ({counts} steps, "
+                    f"inputs x steps; `step_locked`): the input moves the cells vertically and the locked "
+                    f"bed keeps their walls below the sleep limit, so the bed rides on its floor as a rigid "
+                    f"added mass (docs/harness.md, Locked steps).")
     if 0.0 in fills and "exact" in ds and bool(ds["exact"].sel(sel).sel(fill=0.0).all()):
         refined = json.loads(ds.attrs.get("settings", "{}")).get("peak_resolution_hz", 0)
         where = (f"; its peaks are located to {EXACT_RESOLUTION_HZ:g} Hz by added steps." if refined

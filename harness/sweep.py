@@ -336,6 +336,46 @@ def _percent(progress, t_stop: float):
 
 
 def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
+    """The stepped sine of the case: the steps its locked bed answers
+    (:meth:`SweepSettings.locked`) from that bed's linear model, the others simulated
+    (:func:`_simulate_stepped`); per step ``step_locked`` says which."""
+    from harness.presets import locked_bed_model
+
+    f = np.asarray(s.frequencies_hz, dtype=float)
+    amplitude, kind = _base_amplitude(case, s)
+    locked = s.locked(case.parameters(s), case.input, f, amplitude, kind)
+    if not locked.any():
+        m = _simulate_stepped(case, s, master, progress)
+        return dataclasses.replace(m, per_step={**m.per_step, "step_locked": np.zeros(f.size, dtype=bool)})
+    rm = locked_bed_model(case.parameters(s))[0]
+    exact = _run_linear(case, dataclasses.replace(s, frequencies_hz=tuple(f[locked])), rm)
+    if locked.all():
+        return dataclasses.replace(exact, exact=False, per_step={**exact.per_step, "step_locked": locked})
+    m = _simulate_stepped(case, dataclasses.replace(s, frequencies_hz=tuple(f[~locked])), master, progress)
+    return _with_locked_steps(m, exact, locked)
+
+
+def _with_locked_steps(m: _Measured, exact: _Measured, locked: np.ndarray) -> _Measured:
+    """The simulated steps `m` and the locked bed's `exact` merged in frequency order
+    (`locked` (n_f,) marks the latter); the envelope the larger of the two, the record and
+    times the simulated part's."""
+    H = np.empty((m.H.shape[0], locked.size), dtype=complex)
+    H[:, locked], H[:, ~locked] = exact.H, m.H
+    per_step = {}
+    for k, v in m.per_step.items():
+        v, e = np.asarray(v), np.asarray(exact.per_step[k])
+        out = np.empty(v.shape[:-1] + (locked.size,), dtype=np.result_type(v, e))
+        out[..., locked], out[..., ~locked] = e, v
+        per_step[k] = out
+    per_step["step_locked"] = locked
+    envelope = {k: max(m.envelope[k], exact.envelope[k]) for k in m.envelope}
+    freq = np.empty(locked.size)
+    freq[locked], freq[~locked] = exact.frequency, m.frequency
+    return dataclasses.replace(m, frequency=freq, H=H, coherence=np.full(H.shape, np.nan), envelope=envelope,
+                               per_step=per_step)
+
+
+def _simulate_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
     """The stepped sine of `s.dwell_rule()` through the FMU, the master stepping it
     (:meth:`harness.master.FmuMaster.stepper`); the input's three payload axes judge when a
     step is steady."""
@@ -364,17 +404,18 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
         "step_lines_hz": steps.lines_hz.T}, communication_step_s=float(steps.interval_s.min()))
 
 
-def _run_linear(case: Case, s: SweepSettings) -> _Measured:
+def _run_linear(case: Case, s: SweepSettings, rm=None) -> _Measured:
     """The exact steady-state transmissibility at the step frequencies, from python-control's
-    model of the case's design (its parameters and design file applied): no FMU, no particles.
-    With a peak refinement, the steps it adds on the exact response at EXACT_RESOLUTION_HZ."""
+    model of the case's design (its parameters and design file applied), or of the reduced
+    model `rm` (a locked bed's): no FMU, no particles. With a peak refinement, the steps it
+    adds on the exact response at EXACT_RESOLUTION_HZ."""
     from harness.presets import EXACT_RESOLUTION_HZ, fmu_design
     from harness.stepped import RINGING_LINES, refined_frequencies
     from mgsp_core.structure.linear import leg_transmissibility, transmissibility
     from mgsp_core.structure.modal import reduced_model
 
     design = fmu_design(case.parameters(s))
-    rm = reduced_model(design)
+    rm = reduced_model(design) if rm is None else rm
     axis = AXES.index(case.input)
     refine = s.refinement(0, EXACT_RESOLUTION_HZ)
     f = np.asarray(s.frequencies_hz, dtype=float) if refine is None else refined_frequencies(
@@ -396,7 +437,9 @@ def _run_linear(case: Case, s: SweepSettings) -> _Measured:
                       "particle_overlap_max": zero}, 0.0, envelope,
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
                                "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n),
-                               "step_communication_step_s": np.full(n, np.nan), "step_lines_hz": np.full((RINGING_LINES, n), np.nan)},
+                               "step_communication_step_s": np.full(n, np.nan),
+                               "step_lines_hz": np.full((RINGING_LINES, n), np.nan),
+                               "step_locked": np.zeros(n, dtype=bool)},
                      exact=True)
 
 

@@ -767,3 +767,55 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
                        on_case_done=lambda c, x: computed.append(c))[case]
     assert computed == [] and not list((stopped / "cases").glob("*_run*"))
     np.testing.assert_array_equal(joined["H"], r["H"])
+
+
+def test_locked_steps_are_the_steps_below_the_sleep_limit_of_a_vertical_input():
+    """SweepSettings.locked at 93 % fill: the resonance is simulated, the quasi-static limit
+    is locked exactly while the base's own acceleration (|H| -> 1 at 5 Hz) stays below half a
+    g, by displacement or acceleration level; never for X (it rolls the bed), without
+    locked_steps, with a peak refinement, with sleeping off or without particles."""
+    from harness.presets import STANDARD_GRAVITY_M_S2 as G
+
+    s = dataclasses.replace(PAPER, fills=(0.93,), inputs=("z",)).validated()
+    z = Case("z", 0.93).parameters(s)
+    np.testing.assert_array_equal(s.locked(z, "z", (5.0, 29.0, 300.0), 1e-4), [True, False, True])
+    w2 = (2 * np.pi * 5.0) ** 2
+    assert s.locked(z, "z", (5.0,), 0.45 * G / w2)[0] and not s.locked(z, "z", (5.0,), 0.55 * G / w2)[0]
+    assert s.locked(z, "z", (5.0,), 0.45 * G, "acceleration")[0]
+    assert not s.locked(z, "z", (5.0,), 0.55 * G, "acceleration")[0]
+    for settings, params, axis in ((s, Case("x", 0.93).parameters(s), "x"),
+                                   (dataclasses.replace(s, locked_steps=False), z, "z"),
+                                   (dataclasses.replace(s, peak_resolution_hz=0.1), z, "z"),
+                                   (s, {**z, "sleep_fraction": 0.0}, "z"),
+                                   (s, Case("z", 0.0).parameters(s), "z")):
+        assert not settings.locked(params, axis, (5.0, 10.0), 1e-4).any()
+    with pytest.raises(InputError, match=r"locked_steps = 1: must be true or false"):
+        dataclasses.replace(s, locked_steps=1).validated()
+
+
+@pytest.mark.fmu
+def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_path, cache):
+    """A Z case at 25 % fill, 3e-4 m: 10 and 15 Hz keep the locked bed's cells below half a g
+    and are its linear model's transmissibility exactly; 40 Hz is simulated, bit for bit the
+    case of that step alone (from rest); the results and the summary say which steps."""
+    from harness.presets import locked_bed_model
+    from mgsp_core.structure.linear import transmissibility
+
+    base = SweepSettings(preset="test", fills=(0.25,), inputs=("z",), excitation="stepped",
+                         frequencies_hz=(10.0, 15.0, 40.0), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
+                         transition_s=0.01, output_interval_s=1e-4, amplitude_m=3e-4,
+                         parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7}, jobs=1)
+    locked = dataclasses.replace(base, locked_steps=True).validated()
+    (case, r), = run_sweep(locked, tmp_path / "locked", cache_dir=cache, progress=False).items()
+    (_, alone), = run_sweep(dataclasses.replace(base, frequencies_hz=(40.0,)).validated(), tmp_path / "alone",
+                            cache_dir=cache, progress=False).items()
+    np.testing.assert_array_equal(r["frequency"], [10.0, 15.0, 40.0])
+    np.testing.assert_array_equal(r["step_locked"], [True, True, False])
+    rm = locked_bed_model(case.parameters(locked))[0]
+    np.testing.assert_allclose(r["H"][:, :2], transmissibility(rm, [10.0, 15.0])[:, AXES.index("z"), :], rtol=1e-12)
+    np.testing.assert_array_equal(r["H"][:, 2:], alone["H"])
+    assert r["simulated_s"] == alone["simulated_s"] and np.all(r["step_dwell_s"][:2] == 0)
+    ds = assemble({case: r}, locked)
+    np.testing.assert_array_equal(ds["step_locked"].sel(fill=0.25, input="z"), [True, True, False])
+    assert "Steps computed from the locked bed's linear model, not simulated (25 %: 2 of 3 steps" in \
+        summary_table(ds)
