@@ -554,11 +554,16 @@ _FIELD_CHECKS = {
 }
 
 
-def step_chunks(frequencies_hz, runs: int) -> list:
+def step_chunks(frequencies_hz, runs: int, simulated=None) -> list:
     """The step frequencies [Hz] of each of `runs` independent runs: the steps in ascending
-    order cut into `runs` contiguous chunks whose sizes differ by at most one."""
+    order cut into `runs` contiguous chunks whose sizes differ by at most one, or, given
+    `simulated` (bool, one per step in ascending order), whose simulated steps do (the
+    others, locked steps, cost nothing: :meth:`SweepSettings.locked`)."""
     f = np.sort(np.asarray(frequencies_hz, dtype=float))
-    return [tuple(float(v) for v in c) for c in np.array_split(f, runs)]
+    sim = np.ones(f.size, dtype=bool) if simulated is None or not np.any(simulated) else np.asarray(simulated)
+    at = np.flatnonzero(sim)
+    firsts = [int(at[c[0]]) for c in np.array_split(np.arange(at.size), runs)[1:] if c.size]
+    return [tuple(float(v) for v in c) for c in np.split(f, firsts)]
 
 
 def fmu_design(parameters: dict):

@@ -185,8 +185,10 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
     if run is not None:
         from harness.presets import step_chunks
 
-        settings = dataclasses.replace(settings, frequencies_hz=step_chunks(settings.frequencies_hz,
-                                                                            settings.step_runs)[run])
+        f = settings.frequencies_hz
+        amplitude, kind = _base_amplitude(case, settings)
+        simulated = ~settings.locked(case.parameters(settings), case.input, f, amplitude, kind)
+        settings = dataclasses.replace(settings, frequencies_hz=step_chunks(f, settings.step_runs, simulated)[run])
     if is_exact(case, settings):
         m = _run_linear(case, settings)
     else:

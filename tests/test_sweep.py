@@ -819,3 +819,19 @@ def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_pat
     np.testing.assert_array_equal(ds["step_locked"].sel(fill=0.25, input="z"), [True, True, False])
     assert "Steps computed from the locked bed's linear model, not simulated (25 %: 2 of 3 steps" in \
         summary_table(ds)
+
+
+def test_step_chunks_share_the_simulated_steps():
+    """Runs of a case with locked steps: contiguous chunks whose simulated steps differ by at
+    most one; without any simulated step (or without the mask), chunks of equal size."""
+    from harness.presets import step_chunks
+
+    f = np.array(PAPER.frequencies_hz)
+    sim = (f >= 23.0) & (f <= 42.0)
+    for runs in (2, 3):
+        chunks = step_chunks(f, runs, sim)
+        np.testing.assert_array_equal(np.concatenate(chunks), f)
+        counts = [int(((np.asarray(c) >= 23.0) & (np.asarray(c) <= 42.0)).sum()) for c in chunks]
+        assert max(counts) - min(counts) <= 1 and sum(counts) == sim.sum(), counts
+    assert step_chunks(f, 2, np.zeros(f.size, dtype=bool)) == step_chunks(f, 2) == \
+        [tuple(f[:14]), tuple(f[14:])]
