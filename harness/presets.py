@@ -738,6 +738,9 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: fourteenth session; not X: its peak at 93 % fill moved -5.0 % at 7 cells), and one cell
 #: for all where the bed is jammed (:func:`jammed`: 93 % fill; since 2026-12-24, 0.40 of the
 #: 7 cells' CPU time for the whole case, 0.21 on its resonant steps, sixteenth session).
+#: Its steps at which the locked bed keeps the cells below half a g (5-20 Hz and 55-300 Hz
+#: at 1e-4 m) come from the locked bed's linear model (`locked_steps`; since 2026-12-24:
+#: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

@@ -172,7 +172,8 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         exact); ``host`` pid; ``representative_cells``, the cells simulated (nan without
         particles; :meth:`SweepSettings.case_parameters`); stepped only, per step (n_f,): ``step_uncertainty`` and
         ``step_drift`` [-] (see :mod:`harness.stepped`), ``step_settled`` (bool),
-        ``step_dwell_s`` [s], ``step_communication_step_s`` [s] (nan where exact); per step
+        ``step_dwell_s`` [s] (0 where exact), ``step_communication_step_s`` [s] (nan where
+        exact), ``step_locked`` (bool: from the locked bed, :meth:`SweepSettings.locked`); per step
         (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
         the fundamental, nan-padded; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
         a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
