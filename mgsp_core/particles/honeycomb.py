@@ -144,7 +144,10 @@ def honeycomb_layout(top: TopPlatform, geometry: Geometry | None = None,
         if np.max(np.hypot(verts[:, 0], verts[:, 1])) > rim:
             n_rim += 1
             continue
-        if any(_dist_point_hexagon(p, verts) < rin for p in joints):
+        # only joints within the circumradius of the insert can reach it (the rest are farther
+        # than rin from the hexagon, which lies inside its circumscribed circle)
+        near = joints[np.hypot(*(joints - c).T) <= rin + (1.0 + 1e-9) * s / math.sqrt(3.0)]
+        if any(_dist_point_hexagon(p, verts) < rin for p in near):
             n_ins += 1
             continue
         cells.append(c)
