@@ -454,6 +454,9 @@ class SweepSettings:
             d["alike_rule"] = [ALIKE_BOUND, ALIKE_DAMPING, ALIKE_FREQUENCIES_HZ[0], ALIKE_FREQUENCIES_HZ[-1],
                                len(ALIKE_FREQUENCIES_HZ), "one cell where jammed"]
         d["communication_step"] = "whole DEM steps"  # communication_step(), not output_interval_s itself
+        # the base motion extrapolated from a quadratic inside a step since 2026-12-24
+        # (mgsp_core.coupled.kernels.base_derivatives): every simulated case changed a little
+        d["base_extrapolation"] = "quadratic"
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
         else:
