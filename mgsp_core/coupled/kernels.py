@@ -78,18 +78,25 @@ def _top_motion(phi_top, rigid_top, q, xb, out):
 
 
 @njit(cache=True)
-def _modal_load(phi_top, part, wrench, ab, jerk, snap, tau, f0, slope, curv):
-    """f0 = Phi_top^T W - L a_b, slope = -L (j + s tau), curv = -L s (per mode)."""
+def _modal_load(phi_top, part, wrench, ab, jerk, snap, tau, f0, slope):
+    """f0 = Phi_top^T W - L a_b, slope = -L (j + s tau) (per mode)."""
     for m in range(f0.shape[0]):
         s = 0.0
         r = 0.0
-        c = 0.0
         for i in range(6):
             s += phi_top[i, m] * wrench[i] - part[m, i] * ab[i]
             r -= part[m, i] * (jerk[i] + snap[i] * tau)
-            c -= part[m, i] * snap[i]
         f0[m] = s
         slope[m] = r
+
+
+@njit(cache=True)
+def _modal_curvature(part, snap, curv):
+    """curv = -L s (per mode): the load's second derivative, the same over a communication step."""
+    for m in range(curv.shape[0]):
+        c = 0.0
+        for i in range(6):
+            c -= part[m, i] * snap[i]
         curv[m] = c
 
 
@@ -167,10 +174,11 @@ def advance(n_sub, dt, disc, disc_half, om2, c, phi_top, rigid_top, part, m_rigi
     u, ud, u_old, udd = scratch[3], scratch[4], scratch[5], scratch[6]
     n = q.shape[0]
     f0, slope, curv, qm, qdm, fm = work[0, :n], work[1, :n], work[2, :n], work[3, :n], work[4, :n], work[5, :n]
+    _modal_curvature(part, snap, curv)
     for k in range(n_sub):
         tau = k * dt
         _base(x0, v0, a0, jerk, snap, tau, xb, vb, ab)
-        _modal_load(phi_top, part, wrench, ab, jerk, snap, tau, f0, slope, curv)
+        _modal_load(phi_top, part, wrench, ab, jerk, snap, tau, f0, slope)
         pb0, pd0 = _powers(part, om2, c, q, qd, f0, vb)
         _top_motion(phi_top, rigid_top, q, xb, u_old)
         ke0, rw0 = _kinetic_and_reaction_work(m_rigid, rigid_top, wrench, xb, vb)
