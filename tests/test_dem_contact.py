@@ -290,6 +290,38 @@ def test_a_bed_stepped_without_timing_uses_threads_from_the_threshold(design):
     assert dk._parallel(big.arrays, big.prm)
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_each_dem_kernel_compiles_once(design):
+    """Beds stepped serially and in parallel, primed, shaken and their energy summed call
+    one specialisation of each DEM kernel (run-time flags, signed cell indices): a second
+    would compile again in every first run. Read from numba's on-disk index of each kernel
+    (a kernel loaded from the cache inside its caller has no signatures in the process)."""
+    from numba.core.registry import CPUDispatcher
+
+    from mgsp_core.particles.bed import patch_bed
+    from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment
+
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(2)
+        beds = [patch_bed(design, 4, 0.25), patch_bed(design, 19, 0.93)]
+    finally:
+        numba.set_num_threads(before)
+    assert [dk._parallel(b.arrays, b.prm) for b in beds] == [False, True]
+    for b in beds:
+        b.prime()
+        b.step(np.zeros(3), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(4))
+        b.energy()
+    for cells in (1, 19):
+        run_cell_experiment(design, CellExperiment(fill_fraction=0.93, cells=cells, axis="z", amplitude_m=1e-4,
+                                                   frequency_hz=30.0, duration_s=2e-4))
+    compiled = {name: {key[0] for key in f._cache._cache_file._load_index()}
+                for name, f in vars(dk).items() if isinstance(f, CPUDispatcher)}
+    assert len(compiled["_cell_step"]) >= 1, "the kernels are cached"
+    twice = {name: sorted(map(str, sigs)) for name, sigs in compiled.items() if len(sigs) > 1}
+    assert not twice, f"kernels compiled more than once: {twice}"
+
+
 def test_bed_records_the_callers_thread_count(design):
     from mgsp_core.particles.bed import contact_parameters
 

@@ -24,7 +24,7 @@ from mgsp_core.config import Design
 from mgsp_core.particles import honeycomb
 from mgsp_core.particles import kernels as dk
 from mgsp_core.particles.bed import ParticleBed, patch_bed
-from mgsp_core.validation import InputError
+from mgsp_core.validation import check_choice, check_integer, check_positive
 
 __all__ = ["CellExperiment", "CellResult", "run_cell_experiment"]
 
@@ -43,16 +43,11 @@ class CellExperiment:
     samples: int = 400
 
     def __post_init__(self):
-        if self.axis not in ("z", "x"):
-            raise InputError(f"axis = {self.axis!r}: must be 'z' or 'x'")
+        check_choice("axis", self.axis, ("z", "x"))
         for name in ("amplitude_m", "frequency_hz", "duration_s"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise InputError(f"{name} = {v!r}: must be a finite number > 0")
-        if isinstance(self.cells, bool) or not isinstance(self.cells, int) or not 1 <= self.cells <= 10000:
-            raise InputError(f"cells = {self.cells!r}: must be an integer in [1, 10000]")
-        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 2:
-            raise InputError(f"samples = {self.samples!r}: must be an integer >= 2")
+            check_positive(name, getattr(self, name))
+        check_integer("cells", self.cells, 1, 10000)
+        check_integer("samples", self.samples, 2)
 
 
 @dataclass

@@ -30,7 +30,7 @@ import numpy as np
 
 from mgsp_core.config import Geometry, TopPlatform, check_cell_count
 from mgsp_core.structure.geometry import joint_points
-from mgsp_core.validation import InputError
+from mgsp_core.validation import check_integer
 
 __all__ = ["HoneycombLayout", "honeycomb_layout", "inner_apothem_m", "hexagon_area_m2", "wall_normals",
            "representative_cells", "spread_inertia", "load_moments", "patch_cells"]
@@ -171,8 +171,7 @@ def wall_normals(orientation_rad: np.ndarray) -> np.ndarray:
 
 def patch_cells(n: int, cell_size_m: float, orientation_rad: float = 0.0) -> np.ndarray:
     """Centres (n, 2) of a compact patch of n honeycomb cells around the origin [m]."""
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InputError(f"cells = {n!r}: must be an integer >= 1")
+    n = check_integer("cells", n, 1)
     return _lattice(int(math.ceil(math.sqrt(n))) + 2, cell_size_m, orientation_rad)[:n]
 
 
@@ -190,11 +189,9 @@ def representative_cells(layout: HoneycombLayout, k: int) -> tuple[np.ndarray, n
     is the most central cell with weight ``n_cells`` (the count only).
     """
     n = layout.n_cells
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
-        raise InputError(f"particles.representative_cells = {k!r}: must be an integer >= 0")
+    k = check_cell_count("particles.representative_cells", k)
     if k == 0 or k >= n:
         return np.arange(n), np.ones(n)
-    check_cell_count("particles.representative_cells", k)
     c = layout.centres_m
     if k == 1:
         return np.array([int(np.argmin(np.hypot(c[:, 0], c[:, 1])))]), np.array([float(n)])

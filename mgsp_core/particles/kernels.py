@@ -31,6 +31,10 @@ Arrays.  ``bed`` is a :class:`Bed` of state and scratch arrays (fields :data:`BE
 ``geom`` a :class:`Geom` (fields :data:`GEOM_FIELDS`) and ``prm`` the float64 parameter
 vector indexed by the ``P_*`` constants below.  Particles of cell c are
 ``cell_start[c]:cell_start[c+1]``.
+
+One compilation per kernel.  Kernels call each other with run-time flags (``np.bool_``) and
+signed cell indices (``np.int64`` inside ``prange`` loops, whose index is unsigned): numba
+compiles a callee once more for every literal flag and every index type it is called with.
 """
 
 from __future__ import annotations
@@ -903,7 +907,7 @@ def _parallel(bed, prm):
 @njit(cache=True, parallel=True)
 def _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance):
     for c in prange(bed.cell_start.shape[0] - 1):
-        _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance)
+        _cell_step(np.int64(c), bed, geom, prm, p_ref, u, ud, udd, advance)
 
 
 @njit(cache=True)
@@ -979,15 +983,15 @@ def dem_step(bed, geom, prm, p_ref, u, ud, udd, out, acc):
         Incremented (weighted): ``[work done by the walls on the particles, dissipated in
         normal damping, dissipated in tangential contacts, dissipated by rolling]`` [J].
     """
-    _all_cells(bed, geom, prm, p_ref, u, ud, udd, True)
-    _reduce(bed, geom, p_ref, out, acc, True)
+    _all_cells(bed, geom, prm, p_ref, u, ud, udd, np.bool_(True))
+    _reduce(bed, geom, p_ref, out, acc, np.bool_(True))
 
 
 @njit(cache=True)
 def dem_prime(bed, geom, prm, p_ref, u, ud, out):
     """Evaluate the forces at the current state without advancing (before the first step)."""
-    _all_cells(bed, geom, prm, p_ref, u, ud, ud, False)
-    _reduce(bed, geom, p_ref, out, out, False)
+    _all_cells(bed, geom, prm, p_ref, u, ud, ud, np.bool_(False))
+    _reduce(bed, geom, p_ref, out, out, np.bool_(False))
 
 
 @njit(cache=True)
@@ -1087,7 +1091,7 @@ def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, c
         u[c, axis] = amp * math.sin(omega * t)
         ud[c, axis] = amp * omega * math.cos(omega * t)
         udd[c, axis] = -omega * omega * u[c, axis]
-        _cell_step(c, bed, geom, prm, p_ref, u[c], ud[c], udd[c], True)
+        _cell_step(c, bed, geom, prm, p_ref, u[c], ud[c], udd[c], np.bool_(True))
         for k in range(4):
             cell_acc[c, k] += cell_en[c, k]
         if check_escape:  # planes[c] hold the walls at this step's position
@@ -1110,7 +1114,7 @@ def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, c
 def _shake_parallel(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
                     cell_hist, check_escape, cell_worst, u, ud, udd):
     for c in prange(cell_acc.shape[0]):
-        _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
+        _shake_cell(np.int64(c), bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
                     cell_hist, check_escape, cell_worst, u, ud, udd)
 
 
@@ -1157,7 +1161,7 @@ def shake_run(bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, acc, w
     for c in range(ncell):
         for k in range(4):
             acc[k] += weights[c] * cell_acc[c, k]
-    _reduce(bed, geom, p_ref, wrench, acc, False)
+    _reduce(bed, geom, p_ref, wrench, acc, np.bool_(False))
     worst = -np.inf
     for c in range(ncell):
         if cell_worst[c] > worst:
