@@ -20,10 +20,9 @@ import importlib.util
 import io
 import json
 import operator
-import os
-import shutil
 import sys
 import sysconfig
+import tempfile
 from pathlib import Path
 
 _RESOURCES = Path(__file__).resolve().parent
@@ -49,30 +48,20 @@ def _use_bundle() -> tuple[dict, str]:
     return built, ""
 
 
-def _stable_package_path() -> str:
-    """Import the bundled mgsp_core from a content-addressed copy in the project's cache
-    (:mod:`mgsp_core.cache`, loaded from the resources by path), so that numba's on-disk cache
-    (keyed by source path) survives the master's temporary extraction. A host that already
-    imported mgsp_core keeps its own. Returns why the cache cannot be used ('' if it can)."""
-    if "mgsp_core" in sys.modules:
-        return ""
+def _cache_problem() -> str:
+    """Why the project's cache (:mod:`mgsp_core.cache`, loaded from the resources by path) cannot
+    be used ('' if it can): numba's compiled kernels, shared by every copy of the same sources
+    whatever folder the master extracts the FMU to, and the settled packings live there."""
     src = _RESOURCES / "mgsp_core"
     if not src.is_dir():
         return ""
     spec = importlib.util.spec_from_file_location("_mgsp_fmu_cache", src / "cache.py")
     cache = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cache)
-    root = cache.root() / "fmu" / cache.source_digest(src)
     try:
-        if not (root / "mgsp_core").is_dir():
-            tmp = root.with_name(root.name + f".tmp{os.getpid()}")
-            shutil.copytree(src, tmp / "mgsp_core", ignore=shutil.ignore_patterns("__pycache__"))
-            try:
-                tmp.rename(root)
-            except OSError:  # another process won the race
-                shutil.rmtree(tmp, ignore_errors=True)
-        sys.path.insert(0, str(root))
-    except OSError as exc:  # import from the resources: numba then compiles at every start
+        cache.root().mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=cache.root()).close()
+    except OSError as exc:
         return (f"MGSP cache directory {cache.root()} is not writable ({exc.strerror or exc}): "
                 "every start compiles the kernels again (about a minute) and settles the "
                 "particles again. Fix: set MGSP_CACHE to a writable directory.")
@@ -129,7 +118,7 @@ def _report(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-_CACHE_PROBLEM = _stable_package_path()
+_CACHE_PROBLEM = _cache_problem()
 _START_PROBLEM, _WARNINGS = _import_requirements(*_use_bundle())
 _WARNINGS += [_CACHE_PROBLEM] if _CACHE_PROBLEM else []
 if _START_PROBLEM:

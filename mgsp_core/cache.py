@@ -4,10 +4,9 @@ Every cache lives under :func:`root`, ``$MGSP_CACHE`` or else ``~/.cache/mgsp``:
 
 * ``numba/<digest>/`` -- compiled kernels (numba's ``cache=True``), keyed by the digest of
   the whole ``mgsp_core`` package: numba does not notice when a cached kernel's callee in
-  another module changes, so any change of the sources starts a fresh directory;
+  another module changes, so any change of the sources starts a fresh directory; inside it
+  by folder within the package, so that every copy of the same sources shares them;
 * ``packings/`` -- settled particle packings (:mod:`mgsp_core.particles.bed`);
-* ``fmu/<digest>/`` -- the FMU's content-addressed copy of the ``mgsp_core`` it carries, so
-  that numba's cache survives a master's temporary extraction;
 * ``fmu-<digest>/MGSP.fmu`` -- FMUs built on demand by the harness.
 
 Standard library only: the FMU slave loads this file before it can import the package.
@@ -50,15 +49,50 @@ def numba_dir(package_dir: Path | str) -> Path:
 
 
 def configure_numba(package_dir: Path | str) -> None:
-    """Point numba's cache at :func:`numba_dir` unless ``$NUMBA_CACHE_DIR`` is set already."""
+    """Point numba's cache at :func:`numba_dir` unless ``$NUMBA_CACHE_DIR`` is set already; where
+    it is this package's :func:`numba_dir`, key its kernels by their place in the package
+    rather than by absolute path (:func:`_share_copies`). Call before the kernels are defined."""
     import sys
 
-    if "NUMBA_CACHE_DIR" in os.environ:
-        return
-    os.environ["NUMBA_CACHE_DIR"] = str(numba_dir(package_dir))
+    own = str(numba_dir(package_dir))
+    os.environ.setdefault("NUMBA_CACHE_DIR", own)
     numba = sys.modules.get("numba")
     if numba is not None:  # imported by the host already: its configuration was read
         numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+    if os.environ["NUMBA_CACHE_DIR"] == own:
+        _share_copies(Path(package_dir).resolve(), own)
+
+
+def _share_copies(package_dir: Path, cache_dir: str) -> None:
+    """Cache the kernels of the package in `package_dir` under `cache_dir` by their folder
+    inside the package and their file's content, not by absolute path and modification time
+    as numba does: every copy of the same sources (a checkout, an installed package, an FMU
+    extracted to a temporary folder) then compiles once. `cache_dir` is keyed by the whole
+    package's digest, so a changed callee in another module cannot reuse a stale caller."""
+    from numba.core import caching
+
+    class PackageLocator(caching.UserProvidedCacheLocator):
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            rel = Path(py_file).resolve().parent.relative_to(package_dir)
+            self._cache_path = os.path.join(cache_dir, "_".join((package_dir.name, *rel.parts)))
+
+        def get_source_stamp(self):
+            with open(self._py_file, "rb") as f:
+                return hashlib.sha256(f.read()).hexdigest()
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not Path(py_file).resolve().is_relative_to(package_dir):
+                return None
+            return super().from_function(py_func, py_file)
+
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)  # renamed in numba 0.6x
+    if impl is None:  # keyed by absolute path, as numba does
+        return
+    locators = impl._locator_classes
+    locators[:] = [c for c in locators if c.__name__ != PackageLocator.__name__]
+    locators.insert(0, PackageLocator)
 
 
 def store(path: Path, write) -> None:

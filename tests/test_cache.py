@@ -34,6 +34,34 @@ def test_numba_cache_follows_mgsp_cache_in_a_fresh_process(tmp_path):
     assert Path(out.stdout.strip()).parent == tmp_path / "numba"
 
 
+def test_copies_of_the_package_share_their_compiled_kernels(tmp_path):
+    """Two copies of mgsp_core at different paths and modification times (a checkout and an
+    FMU's temporary extraction): what the first compiles the second loads, in the digest's
+    numba folder, and an edited copy (another digest) compiles on its own."""
+    script = ("import mgsp_core.particles.kernels as dk; dk._cross(1.0, 0.0, 0.0, 0.0, 1.0, 0.0); "
+              "print(sum(dk._cross.stats.cache_hits.values()), sum(dk._cross.stats.cache_misses.values()))")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["MGSP_CACHE"] = str(tmp_path / "cache")
+    copies = []
+    for k in range(3):
+        copies.append(tmp_path / f"copy{k}")
+        shutil.copytree(Path(cache.__file__).parent, copies[-1] / "mgsp_core", ignore=shutil.ignore_patterns("__pycache__"))
+    for f in (copies[1] / "mgsp_core").rglob("*.py"):
+        os.utime(f, (1e9, 1e9))
+    (copies[2] / "mgsp_core" / "config.py").write_text((copies[2] / "mgsp_core" / "config.py").read_text() + "\n# edited\n")
+
+    def hits_misses(copy):
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, env=env,
+                             cwd=copy)
+        return tuple(int(n) for n in out.stdout.split()[:2])
+
+    first, second, edited = (hits_misses(c) for c in copies)
+    assert first == (0, 1), f"the first copy compiles: {first}"
+    assert second == (1, 0), f"the second copy loads the first one's kernel: {second}"
+    assert edited == (0, 1), f"an edited copy compiles its own: {edited}"
+    assert len(list((tmp_path / "cache" / "numba").iterdir())) == 2
+
+
 def test_digest_follows_content_and_names_of_every_source(tmp_path):
     pkg = tmp_path / "pkg"
     shutil.copytree(Path(cache.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
