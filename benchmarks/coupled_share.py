@@ -28,8 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from frf_benchmark import structure_substep_s  # noqa: E402
 
+from harness.case_design import fmu_design  # noqa: E402
 from harness.excitation import ContinuousSine  # noqa: E402
-from harness.presets import fmu_design  # noqa: E402
 from mgsp_core.coupled.simulator import CoupledSimulator  # noqa: E402
 
 H, F, AMPLITUDE, RAMP = 1e-4, 30.0, 1e-4, 0.02

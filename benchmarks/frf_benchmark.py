@@ -36,7 +36,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness.presets import PAPER, PAPER_OUTPUTS, apply_overrides, fmu_design  # noqa: E402
+from harness.case_design import fmu_design  # noqa: E402
+from harness.presets import PAPER, PAPER_OUTPUTS, apply_overrides  # noqa: E402
 from harness.stepped import measure_stepped  # noqa: E402
 from harness.sweep import Case  # noqa: E402
 from mgsp_core.coupled import kernels as ck  # noqa: E402

@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import PEAK_BOUND, SweepSettings, apply_overrides, auto_dem_time_step, fmu_design
+from harness.case_design import auto_dem_time_step, fmu_design
+from harness.presets import PEAK_BOUND, SweepSettings, apply_overrides
 from mgsp_core.validation import InputError
 
 __all__ = ["VARIANTS", "check_variants", "convergence_table", "run_convergence",

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presets import SweepSettings, design_file_digest
+from harness.case_design import design_file_digest
+from harness.presets import SweepSettings
 from mgsp_core.interface import AXES, LEG_OUTPUTS
 
 __all__ = ["Case", "cases", "case_path", "load_case", "merge_runs", "run_case", "run_sweep", "runs_of"]
@@ -92,7 +93,7 @@ def case_path(out_dir: str | Path, settings: SweepSettings, case: Case, run: int
     """Where a case's result is stored (an exact case, :func:`is_exact`, under its own name),
     or with `run` one of its independent runs (:func:`runs_of`) until the case is whole; a
     case built from a design file (``config_file``) carries its contents' digest
-    (:func:`~harness.presets.design_file_digest`)."""
+    (:func:`~harness.case_design.design_file_digest`)."""
     tag = "_exact" if is_exact(case, settings) else ""
     if run is not None:
         tag += f"_run{run + 1}of{settings.step_runs}"
@@ -210,7 +211,7 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
 
 def _cells(case: Case, s: SweepSettings) -> float:
     """The representative cells the case simulated (nan without particles)."""
-    from harness.presets import simulated_cells
+    from harness.case_design import simulated_cells
 
     n = simulated_cells(case.parameters(s))
     return float(n) if n else float("nan")
@@ -279,7 +280,7 @@ def _recorded_envelope(outputs: dict) -> dict:
 
 def _envelope(measured: dict, case: Case, s: SweepSettings) -> dict:
     """The case's envelope results (:data:`ENVELOPE`) against its design's limits."""
-    from harness.presets import fmu_design
+    from harness.case_design import fmu_design
 
     leg = fmu_design(case.parameters(s)).leg
     strain = leg.hinge.bending_strain(measured["max_flexure_rotation_rad"])
@@ -315,7 +316,7 @@ def _run_swept(case: Case, s: SweepSettings, master, progress=None) -> _Measured
 
 def _base_amplitude(case: Case, s: SweepSettings) -> tuple:
     """(amplitude, kind) of the case's base motion (:meth:`SweepSettings.base_amplitude`)."""
-    from harness.presets import fmu_design
+    from harness.case_design import fmu_design
 
     rim = fmu_design(case.parameters(s)).top_platform.radius_m if case.level is not None else 0.0
     return s.base_amplitude(case.input, case.level, rim)
@@ -342,7 +343,7 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     """The stepped sine of the case: the steps its locked bed answers
     (:meth:`SweepSettings.locked`) from that bed's linear model, the others simulated
     (:func:`_simulate_stepped`); per step ``step_locked`` says which."""
-    from harness.presets import locked_bed_model
+    from harness.case_design import locked_bed_model
 
     f = np.asarray(s.frequencies_hz, dtype=float)
     amplitude, kind = _base_amplitude(case, s)
@@ -412,7 +413,8 @@ def _run_linear(case: Case, s: SweepSettings, rm=None) -> _Measured:
     model of the case's design (its parameters and design file applied), or of the reduced
     model `rm` (a locked bed's): no FMU, no particles. With a peak refinement, the steps it
     adds on the exact response at EXACT_RESOLUTION_HZ."""
-    from harness.presets import EXACT_RESOLUTION_HZ, fmu_design
+    from harness.case_design import fmu_design
+    from harness.presets import EXACT_RESOLUTION_HZ
     from harness.stepped import RINGING_LINES, refined_frequencies
     from mgsp_core.structure.linear import leg_transmissibility, transmissibility
     from mgsp_core.structure.modal import reduced_model

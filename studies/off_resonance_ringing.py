@@ -24,8 +24,9 @@ import dataclasses
 
 import numpy as np
 
+from harness.case_design import fmu_design
 from harness.frf import fundamental
-from harness.presets import PAPER, fmu_design
+from harness.presets import PAPER
 from harness.stepped import MIN_WINDOWS, measure_stepped, window_statistics
 from harness.sweep import Case
 from mgsp_core.coupled.simulator import CoupledSimulator

@@ -25,8 +25,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from harness.case_design import fmu_design
 from harness.frf import stepped_sine_frf
-from harness.presets import PAPER, PAPER_OUTPUTS, fmu_design
+from harness.presets import PAPER, PAPER_OUTPUTS
 from harness.stepped import MIN_WINDOWS, measure_stepped, window_statistics
 from harness.sweep import Case
 from mgsp_core.coupled.simulator import CoupledSimulator

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from harness.case_design import auto_dem_time_step
 from harness.cli import main
 from harness.convergence import VARIANTS, convergence_table, variant_settings
-from harness.presets import PAPER, QUICK, SweepSettings, auto_dem_time_step
+from harness.presets import PAPER, QUICK, SweepSettings
 from harness.results import assemble, peak_amplification
 from harness.sweep import run_sweep
 from mgsp_core.config import default_design

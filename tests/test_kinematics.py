@@ -5,7 +5,7 @@ its sideways and rotational ones."""
 import numpy as np
 import pytest
 
-from harness.presets import ALIKE_BOUND, ALIKE_DAMPING, ALIKE_FREQUENCIES_HZ
+from harness.case_design import ALIKE_BOUND, ALIKE_DAMPING, ALIKE_FREQUENCIES_HZ
 from mgsp_core.coupled.kinematics import cell_motion, spread_from_vertical
 from mgsp_core.particles.honeycomb import honeycomb_layout
 

@@ -9,19 +9,11 @@ import control
 import numpy as np
 import pytest
 
+from harness.case_design import jammed
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
-from harness.presets import (
-    PAPER,
-    QUICK,
-    STEP_FH,
-    SweepSettings,
-    apply_overrides,
-    jammed,
-    load_toml,
-    parse_assignment,
-)
+from harness.presets import PAPER, QUICK, STEP_FH, SweepSettings, apply_overrides, load_toml, parse_assignment
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.sweep import Case, cases, run_sweep
 from mgsp_core.interface import AXES
@@ -75,7 +67,7 @@ def test_communication_step_is_whole_dem_steps(preset):
     DEM's own step; at zero fill it is output_interval_s."""
     import math
 
-    from harness.presets import fmu_design
+    from harness.case_design import fmu_design
     from harness.sweep import Case
     from mgsp_core.particles.bed import bed_from_design
 
@@ -96,7 +88,8 @@ def test_a_stepped_case_lengthens_its_communication_step_below_the_top_steps():
     steps f h stays within STEP_FH (60 Hz and below: 30 DEM steps, MAX_STEP_S's whole number)."""
     import math
 
-    from harness.presets import MAX_STEP_S, fmu_design
+    from harness.case_design import fmu_design
+    from harness.presets import MAX_STEP_S
     from harness.sweep import Case
     from mgsp_core.particles.bed import bed_from_design
 
@@ -400,7 +393,7 @@ def test_a_case_is_keyed_by_its_design_file_contents(tmp_path):
 
 
 def test_an_unreadable_design_file_is_refused_naming_it(tmp_path):
-    from harness.presets import design_file_digest
+    from harness.case_design import design_file_digest
 
     missing = tmp_path / "missing.toml"
     with pytest.raises(InputError, match=r"config_file = '.*missing.toml': cannot be read"):
@@ -563,7 +556,7 @@ def test_acceleration_level_drives_the_fmu(cache):
     base = 0.2 * 9.80665 / (2 * np.pi * f) ** 2
     assert steady("payload_z") == pytest.approx(abs(m.H[2, 0]) * base, rel=1e-2)
     # the FMU's leg outputs: the bellows strokes of the linear model at this base motion
-    from harness.presets import fmu_design
+    from harness.case_design import fmu_design
     from mgsp_core.structure.linear import leg_transmissibility
     from mgsp_core.structure.modal import reduced_model
 
@@ -633,7 +626,7 @@ def test_presets_levels_pass_the_contact_guard_at_the_undamped_resonance(preset)
     as the simulator evaluates it (rigid and modal parts of the top platform's velocity, the
     farthest cell of the platform), over 29-32 Hz every 1e-4 Hz. (At the earlier 10 steps per
     contact the quick preset's X input failed this, and mgsp sweep with it.)"""
-    from harness.presets import fmu_design
+    from harness.case_design import fmu_design
     from harness.sweep import Case
     from mgsp_core.coupled.kernels import wall_speed
     from mgsp_core.coupled.simulator import resolved_speed
@@ -798,7 +791,7 @@ def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_pat
     """A Z case at 25 % fill, 3e-4 m: 10 and 15 Hz keep the locked bed's cells below half a g
     and are its linear model's transmissibility exactly; 40 Hz is simulated, bit for bit the
     case of that step alone (from rest); the results and the summary say which steps."""
-    from harness.presets import locked_bed_model
+    from harness.case_design import locked_bed_model
     from mgsp_core.structure.linear import transmissibility
 
     base = SweepSettings(preset="test", fills=(0.25,), inputs=("z",), excitation="stepped",

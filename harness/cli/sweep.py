@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from harness.case_design import fmu_design
 from harness.presets import (
     DIRECTIONS,
     ESTIMATORS,
@@ -20,7 +21,6 @@ from harness.presets import (
     LEVEL_KINDS,
     PRESETS,
     apply_overrides,
-    fmu_design,
     load_toml,
     parse_assignment,
     preset,

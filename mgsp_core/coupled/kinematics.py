@@ -6,7 +6,7 @@ and vertically, the beds differ only by their packings, which a vertical motion 
 (measured: Z at 93 % fill, another seed 0.2 % on every step, 7 representative cells instead of
 14 within 0.6 %), and a case needs only the fewest representatives that match the bed's mass
 and inertia, or one cell for all where the bed is jammed and shaken as a block
-(``harness.presets.SweepSettings.alike_cells``, ``harness.presets.jammed``). A sideways motion moves the cells
+(``harness.presets.SweepSettings.alike_cells``, ``harness.case_design.jammed``). A sideways motion moves the cells
 alike too (X: 1.7 % of the largest cell motion), but a dense bed's sliding depends on its
 packing at the walls (X at 93 % fill: 7 cells put the peak 5.0 % below 14), so it does not
 count. The default design over 1-1000 Hz, its modes damped at 0.02 (about what the particles
