@@ -496,11 +496,11 @@ class SweepSettings:
         rm, reach_m, limit = locked_bed_model(parameters)
         if limit <= 0.0:
             return np.zeros(f.size, dtype=bool)
-        from mgsp_core.structure.linear import transmissibility
+        from mgsp_core.structure.modal import modal_transmissibility
 
         w2 = (2.0 * np.pi * f) ** 2
         base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
-        h = np.abs(transmissibility(rm, f)[:, AXES.index(axis), :])
+        h = np.abs(modal_transmissibility(rm, f)[:, AXES.index(axis), :])
         bound = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
         return bound < limit
 

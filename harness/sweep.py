@@ -410,17 +410,23 @@ def _simulate_stepped(case: Case, s: SweepSettings, master, progress=None) -> _M
 
 def _run_linear(case: Case, s: SweepSettings, rm=None) -> _Measured:
     """The exact steady-state transmissibility at the step frequencies, from python-control's
-    model of the case's design (its parameters and design file applied), or of the reduced
-    model `rm` (a locked bed's): no FMU, no particles. With a peak refinement, the steps it
-    adds on the exact response at EXACT_RESOLUTION_HZ."""
+    model of the case's design (its parameters and design file applied; what ``mgsp
+    linear-frf`` gives), or from the modal sum of the reduced model `rm` (a locked bed's; the
+    same to about 1e-13, without python-control's import, 1.5-2.5 s in each worker): no FMU,
+    no particles. With a peak refinement, the steps it adds on the exact response at
+    EXACT_RESOLUTION_HZ."""
     from harness.case_design import fmu_design
     from harness.presets import EXACT_RESOLUTION_HZ
     from harness.stepped import RINGING_LINES, refined_frequencies
-    from mgsp_core.structure.linear import leg_transmissibility, transmissibility
-    from mgsp_core.structure.modal import reduced_model
+    from mgsp_core.structure.modal import leg_transmissibility, modal_transmissibility, reduced_model
 
     design = fmu_design(case.parameters(s))
-    rm = reduced_model(design) if rm is None else rm
+    if rm is None:
+        from mgsp_core.structure.linear import transmissibility
+
+        rm = reduced_model(design)
+    else:
+        transmissibility = modal_transmissibility
     axis = AXES.index(case.input)
     refine = s.refinement(0, EXACT_RESOLUTION_HZ)
     f = np.asarray(s.frequencies_hz, dtype=float) if refine is None else refined_frequencies(

@@ -87,7 +87,7 @@ def _share_copies(package_dir: Path, cache_dir: str) -> None:
                 return None
             return super().from_function(py_func, py_file)
 
-    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)  # renamed in numba 0.6x
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)  # _CacheImpl in older numba
     if impl is None:  # keyed by absolute path, as numba does
         return
     locators = impl._locator_classes

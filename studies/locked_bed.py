@@ -14,8 +14,7 @@ from scipy.signal import find_peaks
 
 from mgsp_core.config import default_design
 from mgsp_core.particles.bed import bed_from_design, locked_bed_design
-from mgsp_core.structure.linear import modal_transmissibility
-from mgsp_core.structure.modal import reduced_model
+from mgsp_core.structure.modal import modal_transmissibility, reduced_model
 
 F = np.arange(20.0, 40.0, 0.005)
 

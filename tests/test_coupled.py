@@ -141,8 +141,7 @@ def test_leg_response_equals_the_linear_model(design):
     (zeta = 0.05 to settle) equal the linear model's, leg_transmissibility x amplitude (1 %)."""
     import dataclasses
 
-    from mgsp_core.structure.linear import leg_transmissibility
-    from mgsp_core.structure.modal import reduced_model
+    from mgsp_core.structure.modal import leg_transmissibility, reduced_model
 
     damped = dataclasses.replace(design, structure=dataclasses.replace(design.structure, damping_ratio=0.05))
     rm = reduced_model(damped)

@@ -23,10 +23,9 @@ from mgsp_core.structure.linear import (
     base_motion_system,
     displacement_system,
     frequency_response,
-    modal_transmissibility,
     transmissibility,
 )
-from mgsp_core.structure.modal import reduced_model
+from mgsp_core.structure.modal import modal_transmissibility, reduced_model
 
 G = 9.80665
 
@@ -220,7 +219,7 @@ def test_bellows_carry_the_sag(design):
 def test_leg_response_at_low_and_resonant_frequency(reduced):
     """Per unit base displacement the bellows' stroke vanishes towards 0 Hz (rigid following)
     like the payload's relative motion, w^2 / Omega^2, and peaks at the suspension modes."""
-    from mgsp_core.structure.linear import leg_transmissibility
+    from mgsp_core.structure.modal import leg_transmissibility
 
     f = np.array([0.01, 0.02, 30.43])
     stroke, hinge = leg_transmissibility(reduced, f)

@@ -557,8 +557,7 @@ def test_acceleration_level_drives_the_fmu(cache):
     assert steady("payload_z") == pytest.approx(abs(m.H[2, 0]) * base, rel=1e-2)
     # the FMU's leg outputs: the bellows strokes of the linear model at this base motion
     from harness.case_design import fmu_design
-    from mgsp_core.structure.linear import leg_transmissibility
-    from mgsp_core.structure.modal import reduced_model
+    from mgsp_core.structure.modal import leg_transmissibility, reduced_model
 
     stroke, _ = leg_transmissibility(reduced_model(fmu_design(Case("z", 0.0).parameters(s))), [f])
     for leg in range(6):
@@ -632,8 +631,7 @@ def test_presets_levels_pass_the_contact_guard_at_the_undamped_resonance(preset)
     from mgsp_core.coupled.simulator import resolved_speed
     from mgsp_core.particles.bed import choose_time_step
     from mgsp_core.particles.honeycomb import honeycomb_layout
-    from mgsp_core.structure.linear import modal_transmissibility
-    from mgsp_core.structure.modal import reduced_model
+    from mgsp_core.structure.modal import modal_transmissibility, reduced_model
 
     assert not preset.levels, "the presets use one level per axis"
     design = fmu_design(Case("z", max(preset.fills)).parameters(preset))
@@ -789,10 +787,12 @@ def test_locked_steps_are_the_steps_below_the_sleep_limit_of_a_vertical_input():
 @pytest.mark.fmu
 def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_path, cache):
     """A Z case at 25 % fill, 3e-4 m: 10 and 15 Hz keep the locked bed's cells below half a g
-    and are its linear model's transmissibility exactly; 40 Hz is simulated, bit for bit the
-    case of that step alone (from rest); the results and the summary say which steps."""
+    and are its reduced model's modal sum exactly (python-control's model of it to 1e-12 of
+    the response); 40 Hz is simulated, bit for bit the case of that step alone (from rest);
+    the results and the summary say which steps."""
     from harness.case_design import locked_bed_model
     from mgsp_core.structure.linear import transmissibility
+    from mgsp_core.structure.modal import modal_transmissibility
 
     base = SweepSettings(preset="test", fills=(0.25,), inputs=("z",), excitation="stepped",
                          frequencies_hz=(10.0, 15.0, 40.0), settle_s=0.02, measure_s=0.02, settle_tolerance=0.0,
@@ -805,7 +805,9 @@ def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_pat
     np.testing.assert_array_equal(r["frequency"], [10.0, 15.0, 40.0])
     np.testing.assert_array_equal(r["step_locked"], [True, True, False])
     rm = locked_bed_model(case.parameters(locked))[0]
-    np.testing.assert_allclose(r["H"][:, :2], transmissibility(rm, [10.0, 15.0])[:, AXES.index("z"), :], rtol=1e-12)
+    np.testing.assert_array_equal(r["H"][:, :2], modal_transmissibility(rm, [10.0, 15.0])[:, AXES.index("z"), :])
+    reference = transmissibility(rm, [10.0, 15.0])[:, AXES.index("z"), :]
+    np.testing.assert_allclose(r["H"][:, :2], reference, rtol=0, atol=1e-12 * np.abs(reference).max())
     np.testing.assert_array_equal(r["H"][:, 2:], alone["H"])
     assert r["simulated_s"] == alone["simulated_s"] and np.all(r["step_dwell_s"][:2] == 0)
     ds = assemble({case: r}, locked)

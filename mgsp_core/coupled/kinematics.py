@@ -24,8 +24,7 @@ import numpy as np
 from mgsp_core.config import Design
 from mgsp_core.interface import AXES
 from mgsp_core.particles import honeycomb
-from mgsp_core.structure.linear import transmissibility
-from mgsp_core.structure.modal import reduced_model
+from mgsp_core.structure.modal import modal_transmissibility, reduced_model
 
 __all__ = ["cell_motion", "spread_from_vertical"]
 
@@ -43,7 +42,7 @@ def cell_motion(design: Design, axis: str, frequencies_hz, damping_ratio: float 
     centres = np.zeros((layout.n_cells, 3))
     centres[:, :2] = layout.centres_m
     maps = rm.point_map(centres + rm.platform_centre_m)  # (n_cells, 3, 6)
-    top = transmissibility(rm, np.asarray(frequencies_hz, float))[:, AXES.index(axis), :]  # (6, n_f)
+    top = modal_transmissibility(rm, np.asarray(frequencies_hz, float))[:, AXES.index(axis), :]  # (6, n_f)
     return np.einsum("cij,jf->fci", maps, top)
 
 

@@ -13,7 +13,8 @@ base (:func:`isolator_system`, the FMU's 24 outputs), the shaker table
 (:func:`table_system`) and the two-way interconnection of both (:func:`coupled_system`).
 
 Frequencies are in Hz at this interface; responses are complex arrays shaped
-(n_out, n_in, n_freq).
+(n_out, n_in, n_freq). The same model's direct modal sums, without python-control, are
+:func:`mgsp_core.structure.modal.modal_transmissibility` and ``leg_transmissibility``.
 """
 
 from __future__ import annotations
@@ -37,8 +38,6 @@ __all__ = [
     "free_base_transmissibility",
     "frequency_response",
     "isolator_system",
-    "leg_transmissibility",
-    "modal_transmissibility",
     "table_system",
     "transmissibility",
 ]
@@ -50,31 +49,6 @@ TABLE_WRENCH = ("interface_fx", "interface_fy", "interface_fz", "interface_mx", 
                 "interface_mz")
 #: the shaker's drive force on the table (3 names)
 DRIVE_FORCE = ("drive_fx", "drive_fy", "drive_fz")
-
-
-def _modal_gain(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
-    """(n, n_f) modal coordinate per unit participation-weighted base displacement,
-    w^2 / (Omega^2 - w^2 + 2 j zeta Omega w)."""
-    w = 2.0 * math.pi * np.asarray(f_hz, float)
-    om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
-    return w**2 / (om**2 - w**2 + 2j * z * om * w)
-
-
-def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
-    """Direct modal sum of the displacement transmissibility (6, 6, n_f), payload CM / base:
-    R_top + Phi_top diag(w^2 / (Omega^2 - w^2 + 2 j zeta Omega w)) L."""
-    return rm.rigid_top[:, :, None] + np.einsum("im,mf,mj->ijf", rm.phi_top, _modal_gain(rm, f_hz),
-                                                rm.participation)
-
-
-def leg_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """What the legs endure per unit base displacement, by the same modal sum: the bellows'
-    elongations (6, 6, n_f) [m per m or rad] and the bending rotation across each flexural
-    hinge (12, 3, 6, n_f) [rad per m or rad] (see :class:`ReducedModel`)."""
-    g = _modal_gain(rm, f_hz)
-    stroke = rm.stroke_rigid[:, :, None] + np.einsum("im,mf,mj->ijf", rm.stroke_modal, g, rm.participation)
-    hinge = rm.hinge_rigid[..., None] + np.einsum("ham,mf,mj->hajf", rm.hinge_modal, g, rm.participation)
-    return stroke, hinge
 
 
 def displacement_system(rm: ReducedModel) -> control.StateSpace:

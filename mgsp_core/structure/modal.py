@@ -10,7 +10,10 @@ static transmissibility is exactly 1 whatever the cutoff. The top platform and p
 rigid body whose 6 DOFs (at the payload CM) are y = R_top x_b + Phi_top q; every force on
 the top platform enters as the wrench W (at the payload CM) through Phi_top^T W.
 
-:class:`ReducedModel` is the one interface between the structure and everything else.
+:class:`ReducedModel` is the one interface between the structure and everything else; its
+direct modal sums (:func:`modal_transmissibility`, :func:`leg_transmissibility`) are numpy
+only, for callers that need a steady response without python-control's import (about 3 s);
+:mod:`mgsp_core.structure.linear` is the python-control reference of the same model.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from mgsp_core.config import Design
 from mgsp_core.structure.fem import FEModel, build_fe_model, leg_maps
 from mgsp_core.structure.geometry import point_map
 
-__all__ = ["ReducedModel", "reduce", "reduced_model"]
+__all__ = ["ReducedModel", "leg_transmissibility", "modal_transmissibility", "reduce", "reduced_model"]
 
 
 @dataclass(frozen=True)
@@ -129,3 +132,28 @@ def reduced_model(design: Design) -> ReducedModel:
     st = design.structure
     return reduce(build_fe_model(design), st.damping_ratio, st.cutoff_hz,
                   np.array([0.0, 0.0, design.geometry.height_m]))
+
+
+def _modal_gain(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
+    """(n, n_f) modal coordinate per unit participation-weighted base displacement,
+    w^2 / (Omega^2 - w^2 + 2 j zeta Omega w)."""
+    w = 2.0 * math.pi * np.asarray(f_hz, float)
+    om, z = rm.omega_rad_s[:, None], rm.damping_ratio[:, None]
+    return w**2 / (om**2 - w**2 + 2j * z * om * w)
+
+
+def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
+    """Direct modal sum of the displacement transmissibility (6, 6, n_f), payload CM / base:
+    R_top + Phi_top diag(w^2 / (Omega^2 - w^2 + 2 j zeta Omega w)) L."""
+    return rm.rigid_top[:, :, None] + np.einsum("im,mf,mj->ijf", rm.phi_top, _modal_gain(rm, f_hz),
+                                                rm.participation)
+
+
+def leg_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the legs endure per unit base displacement, by the same modal sum: the bellows'
+    elongations (6, 6, n_f) [m per m or rad] and the bending rotation across each flexural
+    hinge (12, 3, 6, n_f) [rad per m or rad] (see :class:`ReducedModel`)."""
+    g = _modal_gain(rm, f_hz)
+    stroke = rm.stroke_rigid[:, :, None] + np.einsum("im,mf,mj->ijf", rm.stroke_modal, g, rm.participation)
+    hinge = rm.hinge_rigid[..., None] + np.einsum("ham,mf,mj->hajf", rm.hinge_modal, g, rm.participation)
+    return stroke, hinge
