@@ -23,6 +23,7 @@ rigidly.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -117,9 +118,11 @@ def _lattice(n_max: int, cell_size_m: float, orientation_rad: float) -> np.ndarr
     return pts[np.lexsort((ang, rad))]
 
 
+@functools.lru_cache(maxsize=16)
 def honeycomb_layout(top: TopPlatform, geometry: Geometry | None = None,
                      orientation_rad: float = 0.0) -> HoneycombLayout:
-    """The full cells of the top platform's honeycomb, in a fixed (ring by ring) order.
+    """The full cells of the top platform's honeycomb, in a fixed (ring by ring) order (cached:
+    a process asks for the same layout several times, 0.1 s each; its arrays are read-only).
 
     Parameters
     ----------
@@ -152,9 +155,12 @@ def honeycomb_layout(top: TopPlatform, geometry: Geometry | None = None,
             continue
         cells.append(c)
     cells = np.array(cells).reshape(-1, 2)
+    orientation = np.full(len(cells), float(orientation_rad))
+    cells.setflags(write=False)
+    orientation.setflags(write=False)
     return HoneycombLayout(
         centres_m=cells,
-        orientation_rad=np.full(len(cells), float(orientation_rad)),
+        orientation_rad=orientation,
         cell_size_m=s, wall_thickness_m=top.foil_thickness_m, core_height_m=top.core_height_m,
         inner_apothem_m=inner_apothem_m(top), excluded_rim=n_rim, excluded_insert=n_ins)
 
