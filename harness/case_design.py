@@ -58,8 +58,8 @@ def simulated_cells(parameters: dict) -> int:
 @functools.lru_cache(maxsize=64)
 def _simulated_cells(parameters_json: str, file_digest: str) -> int:
     """:func:`simulated_cells` of the FMU parameter values in JSON and the design file's
-    digest (cached: laying out the honeycomb takes about 0.3 s, and a case asks for its
-    parameters several times)."""
+    digest (cached: a case asks for its parameters several times, and each asks for the
+    design built from them)."""
     from mgsp_core.particles.honeycomb import honeycomb_layout
 
     design = fmu_design(json.loads(parameters_json))

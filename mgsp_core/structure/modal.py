@@ -12,7 +12,7 @@ the top platform enters as the wrench W (at the payload CM) through Phi_top^T W.
 
 :class:`ReducedModel` is the one interface between the structure and everything else; its
 direct modal sums (:func:`modal_transmissibility`, :func:`leg_transmissibility`) are numpy
-only, for callers that need a steady response without python-control's import (about 3 s);
+only, for callers that need a steady response without python-control's import (1.5-2.5 s);
 :mod:`mgsp_core.structure.linear` is the python-control reference of the same model.
 """
 
