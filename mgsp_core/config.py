@@ -334,9 +334,11 @@ class Particles:
     The true modulus of steel is about 200 GPa; 2 GPa keeps the Hertz contact time
     (tens of microseconds) far below the excitation periods while allowing a DEM step of
     about 3.2e-6 s (the automatic one, `time_step_s`), and is converged: shaken beds dissipate within about 5 % of 2e10 Pa
-    (docs/studies/modulus-cells.md). 19 representative cells: more than the 14 that the
-    paper preset's convergence study found enough (doubling 14 to 28 moved every peak by
-    3.7 % or less, docs/studies/convergence-paper-preset.md).
+    (docs/studies/modulus-cells.md). 14 representative cells, what the paper preset's
+    convergence study found enough (doubling 14 to 28 moved every peak by 3.7 % or less,
+    docs/studies/convergence-paper-preset.md; X at 93 % fill: 14 and 28 cells within the
+    packings' spread, docs/studies/speed-levers.md, fifteenth session); until 2026-12-24
+    19, a margin that no study asked for, at 1.36 times the DEM of 14.
     """
 
     #: filled height / cell height, all cells alike [-]
@@ -358,7 +360,7 @@ class Particles:
     #: number of representative cells simulated; 0 simulates every cell; 1 the centre cell
     #: for all, the cells' spread inertia carried rigidly: only where the input moves every
     #: cell alike and vertically (the Z input; docs/particles.md, "Representative cells")
-    representative_cells: int = 19
+    representative_cells: int = 14
     #: seed of the settled packings (the particles' arrangement); the count a fill fraction
     #: gives does not depend on it (:data:`mgsp_core.particles.packing.COUNT_SEED`)
     seed: int = 0
