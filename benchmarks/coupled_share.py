@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fill", type=float, default=0.93)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--cells", type=int, default=None, help="representative cells (default the FMU's, 19)")
+    ap.add_argument("--cells", type=int, default=None, help="representative cells (default the FMU's)")
     a = ap.parse_args(argv)
     sim = CoupledSimulator(fmu_design({"fill_fraction": a.fill} | (
         {} if a.cells is None else {"representative_cells": a.cells})))

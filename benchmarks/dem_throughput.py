@@ -5,8 +5,8 @@
 
 Scenario (both codes identical): 64 hexagonal cells of the default honeycomb (9.525 mm
 across flats, 0.0508 mm foil, 10 mm core), 60 steel spheres of 2 mm in each (3840; the beds
-of the FMU's defaults are 19 cells of 77 at 93 % fill, of 15-20 at 25 %: ``--cells 19
---per-cell 77``),
+of the FMU's defaults are 14 cells of 77 at 93 % fill, of 15-20 at 25 %; the anchor runs use
+19 cells of 77, the defaults until 2026-12-24: ``--cells 19 --per-cell 77``),
 E = 2e9 Pa, nu = 0.3, e = 0.6, mu = 0.3 (particle and wall), no rolling resistance,
 gravity -z, walls shaken in z at 1 mm / 30 Hz (3.6 g: the beds fly, with well under one
 contact per particle; ``--amplitude 2e-4``, 0.7 g, keeps them dense and awake, about two

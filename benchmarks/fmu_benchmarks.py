@@ -2,7 +2,7 @@
 particle throughput inside the FMU against the bare DEM kernel on the same bed, and wall
 seconds per simulated second at the FMU's defaults under a 30 Hz, 1e-4 m base Z sine.
 
-    python benchmarks/fmu_benchmarks.py [--repeats 5] [--fill 0.5] [--cells 19] [--json FILE]
+    python benchmarks/fmu_benchmarks.py [--repeats 5] [--fill 0.5] [--cells N] [--json FILE]
 
 Medians and spreads (min-max) over repeats; the machine is shared, so read ratios measured
 in the same run rather than absolute figures. Nothing here is a test.
@@ -200,10 +200,15 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--fill", type=float, default=0.5)
-    p.add_argument("--cells", type=int, default=19)
+    p.add_argument("--cells", type=int, default=None,
+                   help="representative cells of the start-up and throughput runs (default the FMU's)")
     p.add_argument("--json", help="also write the figures to this JSON file")
     args = p.parse_args(argv)
     from fmu_src.builder import build
+    from mgsp_core.config import default_design
+
+    if args.cells is None:
+        args.cells = default_design().particles.representative_cells
 
     with tempfile.TemporaryDirectory() as tmp:
         fmu = build(Path(tmp))
