@@ -95,11 +95,14 @@ def _jammed(parameters_json: str, file_digest: str) -> bool:
 
 
 def locked_bed_model(parameters: dict) -> tuple:
-    """(reduced model, reach [m], limit [m/s^2]) of the locked bed of a case with these FMU
-    parameter values (:func:`mgsp_core.particles.bed.locked_bed_design` of its design, its
-    representative cells): the model of :meth:`harness.presets.SweepSettings.locked` and of the steps it
-    answers, the top platform's radius and the bed's downward sleep limit
-    (``particles.sleep_fraction`` times g)."""
+    """(reduced model, reach [m], lift-off limit [m/s^2], sliding limit [m/s^2]) of the
+    locked bed of a case with these FMU parameter values
+    (:func:`mgsp_core.particles.bed.locked_bed_design` of its design, its representative
+    cells): the model of :meth:`harness.presets.SweepSettings.locked` and of the steps it
+    answers, the top platform's radius, the bed's downward sleep limit
+    (``particles.sleep_fraction`` times g) and the sideways acceleration at which a bed that
+    cannot roll (:func:`jammed`) would slide (``sleep_fraction`` times the smaller of the
+    particle and wall friction coefficients times g)."""
     return _locked_bed_model(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 
@@ -111,8 +114,10 @@ def _locked_bed_model(parameters_json: str, file_digest: str) -> tuple:
     from mgsp_core.structure.modal import reduced_model
 
     design = fmu_design(json.loads(parameters_json))
-    limit = design.particles.sleep_fraction * design.structure.gravity_m_s2
-    return reduced_model(locked_bed_design(design)), design.top_platform.radius_m, limit
+    p = design.particles
+    lift = p.sleep_fraction * design.structure.gravity_m_s2
+    slide = lift * min(p.friction, p.wall_friction)
+    return reduced_model(locked_bed_design(design)), design.top_platform.radius_m, lift, slide
 
 
 def moves_alike(parameters: dict, axis: str) -> bool:

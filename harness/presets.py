@@ -201,11 +201,14 @@ class SweepSettings:
         case's count (``representative_cells``).
     locked_steps : bool
         Stepped: a case with particles whose input moves every cell alike and vertically
-        (:meth:`alike`) takes the steps at which its locked bed (the particles rigidly added
-        to the payload, :func:`mgsp_core.particles.bed.locked_bed_design`) keeps every cell's
-        walls below the bed's sleep limit, ``particles.sleep_fraction`` of g downward, from
-        that bed's linear model instead of simulating them (:meth:`locked`): the bed rides
-        on its floor there and moves with it. Results say which (``step_locked``). Not with
+        (:func:`~harness.case_design.moves_alike`) takes the steps at which its locked bed
+        (the particles rigidly added to the payload,
+        :func:`mgsp_core.particles.bed.locked_bed_design`) keeps every cell's walls below
+        the bed's sleep limit, ``particles.sleep_fraction`` of g downward, from that bed's
+        linear model instead of simulating them (:meth:`locked`): the bed rides on its floor
+        there and moves with it. Any other input does so where the bed is jammed
+        (:func:`~harness.case_design.jammed`: its spheres cannot roll) and the walls also
+        stay below the sliding limit sideways. Results say which (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
         Local worker processes.
@@ -486,23 +489,33 @@ class SweepSettings:
         [m or rad], or [m/s^2 or rad/s^2] for ``"acceleration"``), its locked bed answers
         (`locked_steps`): where the locked bed's steady vertical acceleration at the cells,
         bounded by the payload's vertical plus its tilt times the top platform's radius,
-        stays below ``particles.sleep_fraction`` of g. All False without `locked_steps`,
-        with a peak refinement, without particles, with sleeping off (``sleep_fraction``
-        0) or for an input that does not move the cells alike and vertically."""
+        stays below ``particles.sleep_fraction`` of g, for an input that moves the cells alike
+        and vertically (:func:`~harness.case_design.moves_alike`); for any other input where
+        the bed is jammed (:func:`~harness.case_design.jammed`: its spheres cannot roll), and
+        the sideways acceleration at the cells, the payload's horizontal plus its twist times
+        the radius, stays below the sliding limit too (``sleep_fraction`` times the friction
+        coefficient times g). All False without `locked_steps`, with a peak refinement,
+        without particles, with sleeping off (``sleep_fraction`` 0), or for a sideways input
+        on a bed that is not jammed (its spheres roll at any level)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
-                or parameters.get("fill_fraction", 0.0) <= 0.0 or not moves_alike(parameters, axis)):
+                or parameters.get("fill_fraction", 0.0) <= 0.0):
             return np.zeros(f.size, dtype=bool)
-        rm, reach_m, limit = locked_bed_model(parameters)
-        if limit <= 0.0:
+        alike = moves_alike(parameters, axis)
+        if not alike and not jammed(parameters):
+            return np.zeros(f.size, dtype=bool)
+        rm, reach_m, lift, slide = locked_bed_model(parameters)
+        if lift <= 0.0:
             return np.zeros(f.size, dtype=bool)
         from mgsp_core.structure.modal import modal_transmissibility
 
         w2 = (2.0 * np.pi * f) ** 2
         base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
         h = np.abs(modal_transmissibility(rm, f)[:, AXES.index(axis), :])
-        bound = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
-        return bound < limit
+        below = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4])) < lift
+        if not alike:
+            below &= w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5]) < slide
+        return below
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
@@ -631,7 +644,10 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: 7 cells' CPU time for the whole case, 0.21 on its resonant steps, sixteenth session).
 #: Its steps at which the locked bed keeps the cells below half a g (5-20 Hz and 55-300 Hz
 #: at 1e-4 m) come from the locked bed's linear model (`locked_steps`; since 2026-12-24:
-#: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session).
+#: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session);
+#: so do the other inputs' steps at 93 % fill, where the bed is jammed, that also keep the
+#: cells below the sliding limit sideways (X 5-15 Hz, the rotations 5-23 and 36-300 Hz; since
+#: 2026-12-24, nineteenth session: within 0.59 % of the simulated steps, 1.4 % at 300 Hz).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

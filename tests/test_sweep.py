@@ -763,7 +763,9 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
 def test_locked_steps_are_the_steps_below_the_sleep_limit_of_a_vertical_input():
     """SweepSettings.locked at 93 % fill: the resonance is simulated, the quasi-static limit
     is locked exactly while the base's own acceleration (|H| -> 1 at 5 Hz) stays below half a
-    g, by displacement or acceleration level; never for X (it rolls the bed), without
+    g, by displacement or acceleration level; a sideways input (X, thetaZ) on the jammed bed
+    while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
+    g; never a sideways input on a bed that is not jammed (25 % fill: it rolls), nor without
     locked_steps, with a peak refinement, with sleeping off or without particles."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
 
@@ -774,7 +776,15 @@ def test_locked_steps_are_the_steps_below_the_sleep_limit_of_a_vertical_input():
     assert s.locked(z, "z", (5.0,), 0.45 * G / w2)[0] and not s.locked(z, "z", (5.0,), 0.55 * G / w2)[0]
     assert s.locked(z, "z", (5.0,), 0.45 * G, "acceleration")[0]
     assert not s.locked(z, "z", (5.0,), 0.55 * G, "acceleration")[0]
-    for settings, params, axis in ((s, Case("x", 0.93).parameters(s), "x"),
+    x = Case("x", 0.93).parameters(s)
+    # X at 1e-4 m: 0.13 g at the cells at 15 Hz, 0.35 g at 20 Hz
+    np.testing.assert_array_equal(s.locked(x, "x", (5.0, 15.0, 20.0, 29.0), 1e-4), [True, True, False, False])
+    assert s.locked(x, "x", (5.0,), 0.13 * G, "acceleration")[0]
+    assert not s.locked(x, "x", (5.0,), 0.16 * G, "acceleration")[0]
+    rz = Case("rz", 0.93).parameters(s)
+    np.testing.assert_array_equal(s.locked(rz, "rz", (5.0, 28.0, 300.0), 1e-4), [True, False, True])
+    for settings, params, axis in ((s, Case("x", 0.25).parameters(s), "x"),
+                                   (s, Case("rz", 0.25).parameters(s), "rz"),
                                    (dataclasses.replace(s, locked_steps=False), z, "z"),
                                    (dataclasses.replace(s, peak_resolution_hz=0.1), z, "z"),
                                    (s, {**z, "sleep_fraction": 0.0}, "z"),
