@@ -89,6 +89,15 @@ STEP_FH = 6e-3
 MAX_STEP_S = 1e-4
 
 
+#: a sideways input's step on a jammed bed is taken from the locked bed (:meth:`SweepSettings.locked`)
+#: only where the cells' vertical acceleration bound is at most this share of their sideways
+#: one: shaken sideways, the jammed bed at 93 % fill moved as the locked bed to 0.6 % (X 5-15
+#: Hz, thetaZ 5-220 Hz; thetaZ 300 Hz 1.4 %), while rocked (thetaX, its cells moving vertically
+#: as much as sideways) it lay 0.8-2.5 % off at 20-300 Hz (docs/studies/speed-levers.md,
+#: nineteenth session) [-]
+ROCKING_SHARE = 0.5
+
+
 @dataclass(frozen=True)
 class SweepSettings:
     """Everything that defines a sweep (SI units).
@@ -208,7 +217,8 @@ class SweepSettings:
         linear model instead of simulating them (:meth:`locked`): the bed rides on its floor
         there and moves with it. Any other input does so where the bed is jammed
         (:func:`~harness.case_design.jammed`: its spheres cannot roll) and the walls also
-        stay below the sliding limit sideways. Results say which (``step_locked``). Not with
+        stay below the sliding limit sideways and are shaken sideways rather than rocked
+        (:data:`ROCKING_SHARE`). Results say which (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
         Local worker processes.
@@ -494,9 +504,10 @@ class SweepSettings:
         the bed is jammed (:func:`~harness.case_design.jammed`: its spheres cannot roll), and
         the sideways acceleration at the cells, the payload's horizontal plus its twist times
         the radius, stays below the sliding limit too (``sleep_fraction`` times the friction
-        coefficient times g). All False without `locked_steps`, with a peak refinement,
-        without particles, with sleeping off (``sleep_fraction`` 0), or for a sideways input
-        on a bed that is not jammed (its spheres roll at any level)."""
+        coefficient times g) and the vertical one at most :data:`ROCKING_SHARE` of it (the bed
+        is shaken sideways, not rocked). All False without `locked_steps`, with a peak
+        refinement, without particles, with sleeping off (``sleep_fraction`` 0), or for a
+        sideways input on a bed that is not jammed (its spheres roll at any level)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
@@ -512,9 +523,11 @@ class SweepSettings:
         w2 = (2.0 * np.pi * f) ** 2
         base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
         h = np.abs(modal_transmissibility(rm, f)[:, AXES.index(axis), :])
-        below = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4])) < lift
+        vertical = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
+        below = vertical < lift
         if not alike:
-            below &= w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5]) < slide
+            sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
+            below &= (sideways < slide) & (vertical <= ROCKING_SHARE * sideways)
         return below
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
@@ -645,9 +658,10 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: Its steps at which the locked bed keeps the cells below half a g (5-20 Hz and 55-300 Hz
 #: at 1e-4 m) come from the locked bed's linear model (`locked_steps`; since 2026-12-24:
 #: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session);
-#: so do the other inputs' steps at 93 % fill, where the bed is jammed, that also keep the
-#: cells below the sliding limit sideways (X 5-15 Hz, the rotations 5-23 and 36-300 Hz; since
-#: 2026-12-24, nineteenth session: within 0.59 % of the simulated steps, 1.4 % at 300 Hz).
+#: so do the sideways inputs' steps at 93 % fill, where the bed is jammed, that also keep the
+#: cells below the sliding limit (X and Y 5-15 Hz, thetaZ 5-23, 36-75 and 150-300 Hz; not the
+#: rocking thetaX and thetaY, :data:`ROCKING_SHARE`; since 2026-12-24, nineteenth session:
+#: within 0.64 % of the same steps simulated, 1.4 % at 300 Hz).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,
