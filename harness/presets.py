@@ -91,7 +91,7 @@ MAX_STEP_S = 1e-4
 
 #: a sideways input's step on a jammed bed is taken from the locked bed (:meth:`SweepSettings.locked`)
 #: only where the cells' vertical acceleration bound is at most this share of their sideways
-#: one: shaken sideways, the jammed bed at 93 % fill moved as the locked bed to 0.6 % (X 5-15
+#: one: shaken sideways, the jammed bed at 93 % fill moved as the locked bed to 0.64 % (X 5-15
 #: Hz, thetaZ 5-220 Hz; thetaZ 300 Hz 1.4 %), while rocked (thetaX, its cells moving vertically
 #: as much as sideways) it lay 0.8-2.5 % off at 20-300 Hz (docs/studies/speed-levers.md,
 #: nineteenth session) [-]

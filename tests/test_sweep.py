@@ -760,7 +760,7 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
     np.testing.assert_array_equal(joined["H"], r["H"])
 
 
-def test_locked_steps_are_the_steps_below_the_sleep_limit_of_a_vertical_input():
+def test_locked_steps_are_the_steps_below_the_sleep_limits():
     """SweepSettings.locked at 93 % fill: the resonance is simulated, the quasi-static limit
     is locked exactly while the base's own acceleration (|H| -> 1 at 5 Hz) stays below half a
     g, by displacement or acceleration level; a sideways input (X, thetaZ) on the jammed bed
