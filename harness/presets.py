@@ -87,8 +87,6 @@ STEP_FH = 6e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
-
-
 #: a sideways input's step on a jammed bed is taken from the locked bed (:meth:`SweepSettings.locked`)
 #: only where the cells' vertical acceleration bound is at most this share of their sideways
 #: one: shaken sideways, the jammed bed at 93 % fill moved as the locked bed to 0.64 % (X 5-15
@@ -460,6 +458,9 @@ class SweepSettings:
             d.pop("locked_steps")
         else:
             d["locked_rule"] = "vertical at the cells below sleep_fraction g, tilt at the platform radius"
+            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit and
+            # not rocked: their cases at 93 % fill changed, so none computed before is reused
+            d["locked_sideways"] = ["jammed, below sleep_fraction x friction x g", ROCKING_SHARE]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
