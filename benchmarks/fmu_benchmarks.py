@@ -1,6 +1,7 @@
 """FMU speed: start-up (warm and cold numba cache), per-step overhead at zero fill through fmpy,
 particle throughput inside the FMU against the bare DEM kernel on the same bed, and wall
-seconds per simulated second at the FMU's defaults under a 30 Hz, 1e-4 m base Z sine.
+seconds per simulated second at the FMU's defaults under a 30 Hz, 1e-4 m base Z sine and, at
+micro-vibration level, a 10 Hz, 1e-5 m (4 mg) base Z or X sine over 0.3 s.
 
     python benchmarks/fmu_benchmarks.py [--repeats 5] [--fill 0.5] [--cells N] [--json FILE]
 
@@ -162,10 +163,11 @@ def particle_throughput(fmu: Path, fill: float, cells: int, repeats: int, n_step
 
 
 def wall_per_simulated_second(fmu: Path, fill: float, repeats: int, duration_s: float = 0.1,
-                              amp: float = 1e-4, f_hz: float = 30.0, h: float = 1e-4) -> dict:
+                              amp: float = 1e-4, f_hz: float = 30.0, h: float = 1e-4, axis: str = "z") -> dict:
     """Wall seconds per simulated second of the FMU at its default parameters but the fill,
-    under a base Z sine of `amp` [m] at `f_hz` started at t = 0 (communication step h [s]),
-    over `duration_s` from initialisation, in a fresh instance per repeat."""
+    under a base sine of `amp` [m] at `f_hz` along `axis` (x, y or z) started at t = 0
+    (communication step h [s]), over `duration_s` from initialisation, in a fresh instance per
+    repeat."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
@@ -185,14 +187,14 @@ def wall_per_simulated_second(fmu: Path, fill: float, repeats: int, duration_s: 
         t = 0.0
         t0 = time.perf_counter()
         for _ in range(round(duration_s / h)):
-            s.setReal([vr["base_z"], vr["base_vz"], vr["base_az"]],
+            s.setReal([vr[f"base_{axis}"], vr[f"base_v{axis}"], vr[f"base_a{axis}"]],
                       [amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)])
             s.doStep(t, h)
             t += h
         out.append((time.perf_counter() - t0) / duration_s)
         s.terminate()
         s.freeInstance()
-    return {"fill": fill, "amplitude_m": amp, "frequency_hz": f_hz, "duration_s": duration_s,
+    return {"fill": fill, "axis": axis, "amplitude_m": amp, "frequency_hz": f_hz, "duration_s": duration_s,
             "wall_per_simulated_s": stats(out)}
 
 
@@ -221,6 +223,9 @@ def main(argv=None) -> int:
         res["step_overhead_zero_fill"] = step_overhead(fmu, args.repeats)
         res["particle_throughput"] = particle_throughput(fmu, args.fill, args.cells, args.repeats)
         res["wall_per_simulated_s_defaults"] = wall_per_simulated_second(fmu, args.fill, args.repeats)
+        for axis in ("z", "x"):  # micro-vibration: 1e-5 m at 10 Hz, 4 mg at the base
+            res[f"wall_per_simulated_s_micro_{axis}"] = wall_per_simulated_second(
+                fmu, args.fill, args.repeats, duration_s=0.3, amp=1e-5, f_hz=10.0, axis=axis)
     text = json.dumps(res, indent=2)
     print(text)
     if args.json:

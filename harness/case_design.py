@@ -70,10 +70,10 @@ def _simulated_cells(parameters_json: str, file_digest: str) -> int:
 
 
 def jammed(parameters: dict) -> bool:
-    """Whether the settled bed of a case with these FMU parameter values leaves less than one
-    particle diameter above it (:attr:`mgsp_core.particles.bed.ParticleBed.headroom_m`): no
-    particle can rise over another, so a vertical input shakes the bed as a block whatever its
-    packing, and one cell stands for all (measured: Z at 93 % fill, 0.35 mm of headroom for
+    """Whether the settled bed of a case with these FMU parameter values is jammed
+    (:attr:`mgsp_core.particles.bed.ParticleBed.jammed`: less than one particle diameter
+    above it): no particle can rise over another, so a vertical input shakes the bed as a
+    block whatever its packing, and one cell stands for all (measured: Z at 93 % fill, 0.35 mm of headroom for
     2 mm balls, one cell within 1.6 % of 7 on every resonant step over three packings, the
     whole case within 1.7 %; at 75 %, 2.8 mm, one cell put the peak up to 3 % above 7 and a
     step 11 % off: docs/studies/speed-levers.md, sixteenth session). False without
@@ -90,8 +90,7 @@ def _jammed(parameters_json: str, file_digest: str) -> bool:
     design = fmu_design(json.loads(parameters_json))
     if design.particles.fill_fraction <= 0.0:
         return False
-    bed = bed_from_design(design, representative=1)
-    return bed.headroom_m < design.particles.diameter_m
+    return bed_from_design(design, representative=1).jammed
 
 
 def locked_bed_model(parameters: dict) -> tuple:
@@ -102,7 +101,8 @@ def locked_bed_model(parameters: dict) -> tuple:
     answers, the top platform's radius, the bed's downward sleep limit
     (``particles.sleep_fraction`` times g) and the sideways acceleration at which a bed that
     cannot roll (:func:`jammed`) would slide (``sleep_fraction`` times the smaller of the
-    particle and wall friction coefficients times g)."""
+    particle and wall friction coefficients times g): the sleep limits of a jammed bed,
+    :func:`mgsp_core.particles.bed.sleep_limits`."""
     return _locked_bed_model(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 
@@ -110,13 +110,11 @@ def locked_bed_model(parameters: dict) -> tuple:
 def _locked_bed_model(parameters_json: str, file_digest: str) -> tuple:
     """:func:`locked_bed_model` of the FMU parameter values in JSON and the design file's
     digest (cached: the packing is settled or read and the structure reduced)."""
-    from mgsp_core.particles.bed import locked_bed_design
+    from mgsp_core.particles.bed import locked_bed_design, sleep_limits
     from mgsp_core.structure.modal import reduced_model
 
     design = fmu_design(json.loads(parameters_json))
-    p = design.particles
-    lift = p.sleep_fraction * design.structure.gravity_m_s2
-    slide = lift * min(p.friction, p.wall_friction)
+    lift, slide = sleep_limits(design.particles, design.structure.gravity_m_s2, jammed=True)
     return reduced_model(locked_bed_design(design)), design.top_platform.radius_m, lift, slide
 
 

@@ -87,13 +87,6 @@ STEP_FH = 6e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
-#: a sideways input's step on a jammed bed is taken from the locked bed (:meth:`SweepSettings.locked`)
-#: only where the cells' vertical acceleration bound is at most this share of their sideways
-#: one: shaken sideways, the jammed bed at 93 % fill moved as the locked bed to 0.64 % (X 5-15
-#: Hz, thetaZ 5-220 Hz; thetaZ 300 Hz 1.4 %), while rocked (thetaX, its cells moving vertically
-#: as much as sideways) it lay 0.8-2.5 % off at 20-300 Hz (docs/studies/speed-levers.md,
-#: nineteenth session) [-]
-ROCKING_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -215,8 +208,9 @@ class SweepSettings:
         linear model instead of simulating them (:meth:`locked`): the bed rides on its floor
         there and moves with it. Any other input does so where the bed is jammed
         (:func:`~harness.case_design.jammed`: its spheres cannot roll) and the walls also
-        stay below the sliding limit sideways and are shaken sideways rather than rocked
-        (:data:`ROCKING_SHARE`). Results say which (``step_locked``). Not with
+        stay below the sliding limit sideways: where the DEM would put every cell to sleep,
+        as the locked bed (:func:`mgsp_core.particles.bed.sleep_limits`). Results say which
+        (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
         Local worker processes.
@@ -458,9 +452,11 @@ class SweepSettings:
             d.pop("locked_steps")
         else:
             d["locked_rule"] = "vertical at the cells below sleep_fraction g, tilt at the platform radius"
-            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit and
-            # not rocked: their cases at 93 % fill changed, so none computed before is reused
-            d["locked_sideways"] = ["jammed, below sleep_fraction x friction x g", ROCKING_SHARE]
+            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit
+            # (at first only where not rocked: "locked_sideways" then also held 0.5, the
+            # vertical bound's largest share of the sideways one): their cases at 93 % fill
+            # changed, so none computed before is reused
+            d["locked_sideways"] = "jammed, below sleep_fraction x friction x g"
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -470,6 +466,10 @@ class SweepSettings:
         # the base motion extrapolated from a quadratic inside a step since 2026-12-24
         # (mgsp_core.coupled.kernels.base_derivatives): every simulated case changed a little
         d["base_extrapolation"] = "quadratic"
+        # a jammed bed's cells sleep sideways below its sliding limit since 2026-12-24
+        # (mgsp_core.particles.bed.sleep_limits): cases at 93 % fill changed, so none computed
+        # before is reused (the key is the settings', whatever their fills)
+        d["jammed_sleep"] = "sideways below sleep_fraction x friction x g"
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
         else:
@@ -505,8 +505,8 @@ class SweepSettings:
         the bed is jammed (:func:`~harness.case_design.jammed`: its spheres cannot roll), and
         the sideways acceleration at the cells, the payload's horizontal plus its twist times
         the radius, stays below the sliding limit too (``sleep_fraction`` times the friction
-        coefficient times g) and the vertical one at most :data:`ROCKING_SHARE` of it (the bed
-        is shaken sideways, not rocked). All False without `locked_steps`, with a peak
+        coefficient times g): the steps the DEM would simulate with every cell asleep. All
+        False without `locked_steps`, with a peak
         refinement, without particles, with sleeping off (``sleep_fraction`` 0), or for a
         sideways input on a bed that is not jammed (its spheres roll at any level)."""
         f = np.asarray(frequencies_hz, dtype=float)
@@ -528,7 +528,7 @@ class SweepSettings:
         below = vertical < lift
         if not alike:
             sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
-            below &= (sideways < slide) & (vertical <= ROCKING_SHARE * sideways)
+            below &= sideways < slide
         return below
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
@@ -659,10 +659,12 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: Its steps at which the locked bed keeps the cells below half a g (5-20 Hz and 55-300 Hz
 #: at 1e-4 m) come from the locked bed's linear model (`locked_steps`; since 2026-12-24:
 #: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session);
-#: so do the sideways inputs' steps at 93 % fill, where the bed is jammed, that also keep the
-#: cells below the sliding limit (X and Y 5-15 Hz, thetaZ 5-23, 36-75 and 150-300 Hz; not the
-#: rocking thetaX and thetaY, :data:`ROCKING_SHARE`; since 2026-12-24, nineteenth session:
-#: within 0.64 % of the same steps simulated, 1.4 % at 300 Hz).
+#: so do the other inputs' steps at 93 % fill, where the bed is jammed, that also keep the
+#: cells below the sliding limit, where the DEM puts every cell to sleep (X and Y 5-15 Hz;
+#: thetaX, thetaY and thetaZ 5-23 and 36-300 Hz; since 2026-12-24, nineteenth and twentieth
+#: sessions: X and thetaZ within 0.64 % of the same steps simulated with the full DEM, 1.4 %
+#: at thetaZ's 300 Hz; thetaX, simulated with its cells asleep, up to 2.7 % off at 20-300 Hz, the
+#: estimate's error at its least dwell beside ringing modes: docs/harness.md).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

@@ -372,8 +372,10 @@ class Particles:
     #: a quiet cell sleeps (moves as a rigid added mass, no contacts) while its walls
     #: accelerate less than this fraction of g downward and of the sliding or rolling
     #: friction coefficient x g sideways [-] (spheres roll: with no rolling friction only
-    #: vertical motion lets a cell sleep); 0 = never (see docs/particles.md; at 0.5 the
-    #: response off resonance is within 0.5 % of the full DEM's, tests/test_sleeping.py)
+    #: vertical motion lets a cell sleep, unless the bed is jammed and cannot roll, when the
+    #: sliding friction sets the sideways limit: mgsp_core.particles.bed.sleep_limits); 0 =
+    #: never (see docs/particles.md; at 0.5 the response off resonance is within 0.5 % of
+    #: the full DEM's, tests/test_sleeping.py)
     sleep_fraction: float = 0.5
 
     def __post_init__(self):

@@ -108,22 +108,27 @@ def _drive(sim, f_hz, amp, t_end, axis, h=1e-4):
     return np.array(ys), np.array(asleep)
 
 
+def _asleep_against_full_dem(sim_of, f, amp, t_end, axis, h=1e-4, last_s=0.05):
+    """The fundamental (cos, sin) of the payload's motion along `axis` over the last `last_s`
+    of a base sine from rest, with the cells never sleeping (``sim_of(0.0)``) and with
+    sleeping (``sim_of(0.5)``), and the fraction of cells asleep at each step of each run."""
+    runs = []
+    for sleep_fraction in (0.0, 0.5):
+        y, asleep = _drive(sim_of(sleep_fraction), f, amp, t_end, axis, h)
+        t = (np.arange(y.shape[0]) + 1) * h
+        m = t > t[-1] - last_s
+        basis = np.column_stack([np.cos(2 * math.pi * f * t[m]), np.sin(2 * math.pi * f * t[m])])
+        runs.append((np.linalg.lstsq(basis, y[m, axis], rcond=None)[0], asleep))
+    (ph_full, awake), (ph_slept, asleep) = runs
+    return ph_full, ph_slept, awake, asleep
+
+
 def test_off_resonance_response_equals_full_dem(design, reduced):
     """Z at 60 Hz, 3e-5 m: about 0.15 g at the cells, below the lift-off limit (0.5 g). The
     fundamental of the payload's Z motion over the last 0.05 s within 0.5 % of the full DEM's."""
-    axis, amp = 2, 3e-5
-    f, h = 60.0, 1e-4
-    runs = []
-    for sleep_fraction in (0.0, 0.5):
-        y, asleep = _drive(_sim(design, reduced, sleep_fraction), f, amp, 0.15, axis, h)
-        runs.append((y[:, axis], asleep))
-    (full, awake), (slept, asleep) = runs
+    ph_full, ph_slept, awake, asleep = _asleep_against_full_dem(
+        lambda sleep_fraction: _sim(design, reduced, sleep_fraction), 60.0, 3e-5, 0.15, 2)
     assert awake.max() == 0.0 and asleep[-500:].min() == 1.0
-    t = (np.arange(full.size) + 1) * h
-    m = t > t[-1] - 0.05
-    basis = np.column_stack([np.cos(2 * math.pi * f * t[m]), np.sin(2 * math.pi * f * t[m])])
-    ph_full = np.linalg.lstsq(basis, full[m], rcond=None)[0]
-    ph_slept = np.linalg.lstsq(basis, slept[m], rcond=None)[0]
     assert np.linalg.norm(ph_slept - ph_full) <= 5e-3 * np.linalg.norm(ph_full)
 
 
@@ -146,9 +151,48 @@ def test_sleeping_bed_is_the_locked_bed_of_the_linear_model(design, reduced):
 
 def test_sideways_motion_keeps_rolling_spheres_awake(design, reduced):
     """Without rolling friction spheres roll under any sideways acceleration (the full DEM's X
-    response at 60 Hz, 1e-5 m, differs by about 4 % from a rigid bed's): X input never sleeps."""
+    response at 60 Hz, 1e-5 m, differs by about 4 % from a rigid bed's): X input never sleeps
+    a bed that can roll (25 % fill)."""
     _, asleep = _drive(_sim(design, reduced, 0.5), 60.0, 1e-5, 0.08, 0)
     assert asleep.max() == 0.0
+
+
+def test_jammed_bed_sleeps_below_its_sliding_limit(design):
+    """A bed with less than a diameter above it (93 % fill) cannot roll: its sideways sleep
+    limit is the sliding one, sleep_fraction x min(friction, wall friction) x g, where a bed
+    that can roll (25 %) keeps the rolling floor; it sleeps under a sideways acceleration
+    below that limit and wakes in the step its walls cross it."""
+    from mgsp_core.particles.bed import SLEEP_ROLL_FLOOR
+
+    p, g = design.particles, design.structure.gravity_m_s2
+    loose, dense = calm_bed(design), bed_from_design(design, fill=0.93, representative=1)
+    assert (loose.jammed, dense.jammed) == (False, True)
+    assert loose.prm[dk.P_SLEEP_AH] == pytest.approx(p.sleep_fraction * SLEEP_ROLL_FLOOR * g, rel=1e-12)
+    assert dense.prm[dk.P_SLEEP_AH] == pytest.approx(p.sleep_fraction * min(p.friction, p.wall_friction) * g,
+                                                     rel=1e-12)
+    assert dense.prm[dk.P_SLEEP_AV] == loose.prm[dk.P_SLEEP_AV]
+    dense.prm[dk.P_SLEEP_N] = 20
+    dense.prime(np.zeros(3))
+    sideways = np.zeros(6)
+    sideways[0] = 0.99 * dense.prm[dk.P_SLEEP_AH]
+    step(dense, sideways, 25)
+    assert np.all(dense.arrays.sleep == 1)
+    sideways[0] = 1.01 * dense.prm[dk.P_SLEEP_AH]
+    step(dense, sideways)
+    assert np.all(dense.arrays.sleep == 0)
+
+
+def test_jammed_bed_off_resonance_sideways_equals_full_dem(design, reduced):
+    """X at 60 Hz, 5e-6 m at 93 % fill (about 0.07 g at the cells, below the jammed bed's
+    sliding limit of 0.15 g): the cells fall asleep, and the fundamental of the payload's X
+    motion over the last 0.05 s lies within 0.5 % of the full DEM's (measured 0.30 %)."""
+    def sim_of(sleep_fraction):
+        return CoupledSimulator(dataclasses.replace(design, particles=dataclasses.replace(
+            design.particles, fill_fraction=0.93, representative_cells=7, sleep_fraction=sleep_fraction)), reduced)
+
+    ph_full, ph_slept, awake, asleep = _asleep_against_full_dem(sim_of, 60.0, 5e-6, 0.15, 0)
+    assert awake.max() == 0.0 and asleep[-100:].min() == 1.0
+    assert np.linalg.norm(ph_slept - ph_full) <= 5e-3 * np.linalg.norm(ph_full)
 
 
 def test_ledger_closes_while_cells_sleep_and_wake(design, reduced):

@@ -171,6 +171,21 @@ def choose_time_step(p: Particles, impact_speed_m_s: float = DEFAULT_IMPACT_SPEE
     return TimeStep(safety * min(t_r, t_h), t_r, t_h, v, safety, False)
 
 
+def sleep_limits(p: Particles, gravity_m_s2: float, jammed: bool) -> tuple[float, float]:
+    """(downward, sideways) wall accelerations [m/s^2] below which a quiet cell of these
+    particles may sleep: ``p.sleep_fraction`` of what lifts the bed off its floor (g) and of
+    what moves it sideways. A bed that can roll moves sideways under any acceleration unless
+    rolling resistance holds it (min(friction, wall friction, rolling friction) g, at least
+    SLEEP_ROLL_FLOOR g); a jammed bed (:attr:`ParticleBed.jammed`: no particle can rise over
+    another) cannot roll and has to slide (min(friction, wall friction) g). Zeros where
+    ``p.sleep_fraction`` is 0 (never)."""
+    if jammed:
+        resist = min(p.friction, p.wall_friction)
+    else:
+        resist = max(min(p.friction, p.wall_friction, p.rolling_friction), SLEEP_ROLL_FLOOR)
+    return p.sleep_fraction * gravity_m_s2, p.sleep_fraction * resist * gravity_m_s2
+
+
 def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: float,
                        time_step_s: float, gravity_m_s2: float, skin_m: float | None = None,
                        restitution: float | None = None,
@@ -179,11 +194,8 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
     numba thread count (which decides whether big beds are stepped in parallel).
 
     Sleeping (``p.sleep_fraction`` > 0): a quiet cell sleeps while its walls accelerate less
-    than that fraction of g downward (lift-off) and of min(friction, wall friction, rolling
-    friction) g sideways: spheres roll under any sideways acceleration unless rolling
-    resistance holds them, so without it only a vertical motion lets a cell sleep (sideways
-    accelerations below SLEEP_ROLL_FLOOR g count as none). See
-    :mod:`mgsp_core.particles.kernels`."""
+    than the limits of :func:`sleep_limits` for a bed that can roll (:func:`build_bed` raises
+    the sideways one where the settled bed is jammed). See :mod:`mgsp_core.particles.kernels`."""
     r, m, ystar, gstar = _effective(p)
     prm = np.zeros(dk.N_PRM)
     prm[dk.P_R] = r
@@ -210,9 +222,7 @@ def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: floa
         prm[base + 5] = p.rolling_friction * rs
     prm[dk.P_THREADS] = numba.get_num_threads()
     if p.sleep_fraction > 0.0:
-        prm[dk.P_SLEEP_AV] = p.sleep_fraction * gravity_m_s2
-        resist = max(min(p.friction, p.wall_friction, p.rolling_friction), SLEEP_ROLL_FLOOR)
-        prm[dk.P_SLEEP_AH] = p.sleep_fraction * resist * gravity_m_s2
+        prm[dk.P_SLEEP_AV], prm[dk.P_SLEEP_AH] = sleep_limits(p, gravity_m_s2, jammed=False)
         prm[dk.P_SLEEP_V] = SLEEP_SPEED_M_S
         prm[dk.P_SLEEP_N] = math.ceil(SLEEP_CALM_S / time_step_s) if time_step_s > 0 else 0.0
     return prm
@@ -337,6 +347,13 @@ class ParticleBed:
         return self.cell_height_m - self.bed_height_m
 
     @property
+    def jammed(self) -> bool:
+        """Whether the settled bed leaves less than one particle diameter above it
+        (:attr:`headroom_m`): no particle can rise over another, so the bed cannot roll and
+        moves as a block until it lifts off or slides (False without particles)."""
+        return self.n_particles > 0 and self.headroom_m < 2.0 * self.prm[dk.P_R]
+
+    @property
     def particle_mass_kg(self) -> float:
         return float(self.prm[dk.P_M])
 
@@ -453,12 +470,15 @@ def build_bed(p: Particles, top: TopPlatform, centres_m: np.ndarray, weights: np
     cell_pos[:, 0:2] = np.asarray(centres_m)[:, 0:2]
     cell_pos += origin
     geom = dk.Geom(cell_pos, wall_n, np.asarray(weights, dtype=float).copy())
-    return ParticleBed(
+    bed = ParticleBed(
         arrays, geom, prm, np.asarray(centres_m, dtype=float).copy(), n,
         float(np.mean(beds.bed_height_m)) if n else 0.0,
         float(np.mean(beds.solid_fraction)) if n else 0.0,
         p.fill_fraction, ts, origin, h, top.foil_thickness_m, top.cell_size_m,
         beds.settle_time_s if n else 0.0)
+    if bed.jammed and p.sleep_fraction > 0.0:
+        prm[dk.P_SLEEP_AH] = sleep_limits(p, gravity_m_s2, jammed=True)[1]
+    return bed
 
 
 def bed_from_design(design: Design, fill: float | None = None,
