@@ -111,22 +111,24 @@ def _drive(sim, f_hz, amp, t_end, axis, h=1e-4):
 def _asleep_against_full_dem(sim_of, f, amp, t_end, axis, h=1e-4, last_s=0.05):
     """The fundamental (cos, sin) of the payload's motion along `axis` over the last `last_s`
     of a base sine from rest, with the cells never sleeping (``sim_of(0.0)``) and with
-    sleeping (``sim_of(0.5)``), and the fraction of cells asleep at each step of each run."""
-    runs = []
+    sleeping (``sim_of(0.5)``), the fraction of cells asleep at each step of each run, and the
+    two simulators."""
+    runs, sims = [], []
     for sleep_fraction in (0.0, 0.5):
-        y, asleep = _drive(sim_of(sleep_fraction), f, amp, t_end, axis, h)
+        sims.append(sim_of(sleep_fraction))
+        y, asleep = _drive(sims[-1], f, amp, t_end, axis, h)
         t = (np.arange(y.shape[0]) + 1) * h
         m = t > t[-1] - last_s
         basis = np.column_stack([np.cos(2 * math.pi * f * t[m]), np.sin(2 * math.pi * f * t[m])])
         runs.append((np.linalg.lstsq(basis, y[m, axis], rcond=None)[0], asleep))
     (ph_full, awake), (ph_slept, asleep) = runs
-    return ph_full, ph_slept, awake, asleep
+    return ph_full, ph_slept, awake, asleep, sims
 
 
 def test_off_resonance_response_equals_full_dem(design, reduced):
     """Z at 60 Hz, 3e-5 m: about 0.15 g at the cells, below the lift-off limit (0.5 g). The
     fundamental of the payload's Z motion over the last 0.05 s within 0.5 % of the full DEM's."""
-    ph_full, ph_slept, awake, asleep = _asleep_against_full_dem(
+    ph_full, ph_slept, awake, asleep, _ = _asleep_against_full_dem(
         lambda sleep_fraction: _sim(design, reduced, sleep_fraction), 60.0, 3e-5, 0.15, 2)
     assert awake.max() == 0.0 and asleep[-500:].min() == 1.0
     assert np.linalg.norm(ph_slept - ph_full) <= 5e-3 * np.linalg.norm(ph_full)
@@ -183,16 +185,20 @@ def test_jammed_bed_sleeps_below_its_sliding_limit(design):
 
 
 def test_jammed_bed_off_resonance_sideways_equals_full_dem(design, reduced):
-    """X at 60 Hz, 5e-6 m at 93 % fill (about 0.07 g at the cells, below the jammed bed's
-    sliding limit of 0.15 g): the cells fall asleep, and the fundamental of the payload's X
-    motion over the last 0.05 s lies within 0.5 % of the full DEM's (measured 0.30 %)."""
+    """X at 60 Hz, 5e-6 m at 93 % fill (0.07 g at the base, less at the cells, below the jammed
+    bed's sliding limit of 0.15 g): the cells fall asleep, the fundamental of the payload's X
+    motion over the last 0.05 s lies within 0.5 % of the full DEM's (measured 0.30 %), and the
+    energy ledger closes through the falling asleep as the full DEM's does (residuals 1.66e-3
+    and 1.87e-3 of the input work: the DEM's own at its automatic step, bounded by 5e-3)."""
     def sim_of(sleep_fraction):
         return CoupledSimulator(dataclasses.replace(design, particles=dataclasses.replace(
             design.particles, fill_fraction=0.93, representative_cells=7, sleep_fraction=sleep_fraction)), reduced)
 
-    ph_full, ph_slept, awake, asleep = _asleep_against_full_dem(sim_of, 60.0, 5e-6, 0.15, 0)
+    ph_full, ph_slept, awake, asleep, sims = _asleep_against_full_dem(sim_of, 60.0, 5e-6, 0.15, 0)
     assert awake.max() == 0.0 and asleep[-100:].min() == 1.0
     assert np.linalg.norm(ph_slept - ph_full) <= 5e-3 * np.linalg.norm(ph_full)
+    full, slept = (abs(sim.energy_ledger()["residual_relative"]) for sim in sims)
+    assert slept < 5e-3 and slept <= full + 2e-4, (slept, full)
 
 
 def test_ledger_closes_while_cells_sleep_and_wake(design, reduced):
