@@ -87,6 +87,18 @@ STEP_FH = 6e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
+#: a sideways input's step on a jammed bed is taken from the locked bed (:meth:`SweepSettings.locked`)
+#: only where the cells' vertical acceleration bound is at most this share of their sideways
+#: one (shaken sideways, not rocked: thetaX and thetaY keep every step simulated) [-]. Not for
+#: the bed's sake: simulated with the cells asleep (since 2026-12-24, twentieth session), the
+#: rocking thetaX's off-resonance steps lie off the locked bed by the stepped sine's own error
+#: (up to 2.7 %, the same on the locked bed's structure alone). For the path: without the
+#: share thetaX's band starts from rest at 25 Hz, where its response builds up for seconds,
+#: and its steps 25-26.5 Hz did not settle in 8 s (a whole case at 93 % fill, twentieth
+#: session; peak 41.10 at 29 Hz, within 1.2 % of its reference); its steps stay simulated
+#: (those off resonance cost little now that the cells sleep there)
+#: (docs/studies/speed-levers.md, twentieth session)
+ROCKING_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -208,8 +220,9 @@ class SweepSettings:
         linear model instead of simulating them (:meth:`locked`): the bed rides on its floor
         there and moves with it. Any other input does so where the bed is jammed
         (:func:`~harness.case_design.jammed`: its spheres cannot roll) and the walls also
-        stay below the sliding limit sideways: where the DEM would put every cell to sleep,
-        as the locked bed (:func:`mgsp_core.particles.bed.sleep_limits`). Results say which
+        stay below the sliding limit sideways (where the DEM would put every cell to sleep,
+        as the locked bed: :func:`mgsp_core.particles.bed.sleep_limits`) and are shaken
+        sideways rather than rocked (:data:`ROCKING_SHARE`). Results say which
         (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
@@ -452,11 +465,9 @@ class SweepSettings:
             d.pop("locked_steps")
         else:
             d["locked_rule"] = "vertical at the cells below sleep_fraction g, tilt at the platform radius"
-            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit
-            # (at first only where not rocked: "locked_sideways" then also held 0.5, the
-            # vertical bound's largest share of the sideways one): their cases at 93 % fill
-            # changed, so none computed before is reused
-            d["locked_sideways"] = "jammed, below sleep_fraction x friction x g"
+            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit and
+            # not rocked: their cases at 93 % fill changed, so none computed before is reused
+            d["locked_sideways"] = ["jammed, below sleep_fraction x friction x g", ROCKING_SHARE]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -505,7 +516,8 @@ class SweepSettings:
         the bed is jammed (:func:`~harness.case_design.jammed`: its spheres cannot roll), and
         the sideways acceleration at the cells, the payload's horizontal plus its twist times
         the radius, stays below the sliding limit too (``sleep_fraction`` times the friction
-        coefficient times g): the steps the DEM would simulate with every cell asleep. All
+        coefficient times g: where the DEM would simulate every cell asleep) and the vertical
+        one at most :data:`ROCKING_SHARE` of it (the bed is shaken sideways, not rocked). All
         False without `locked_steps`, with a peak
         refinement, without particles, with sleeping off (``sleep_fraction`` 0), or for a
         sideways input on a bed that is not jammed (its spheres roll at any level)."""
@@ -528,7 +540,7 @@ class SweepSettings:
         below = vertical < lift
         if not alike:
             sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
-            below &= sideways < slide
+            below &= (sideways < slide) & (vertical <= ROCKING_SHARE * sideways)
         return below
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
@@ -659,12 +671,11 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 #: Its steps at which the locked bed keeps the cells below half a g (5-20 Hz and 55-300 Hz
 #: at 1e-4 m) come from the locked bed's linear model (`locked_steps`; since 2026-12-24:
 #: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session);
-#: so do the other inputs' steps at 93 % fill, where the bed is jammed, that also keep the
-#: cells below the sliding limit, where the DEM puts every cell to sleep (X and Y 5-15 Hz;
-#: thetaX, thetaY and thetaZ 5-23 and 36-300 Hz; since 2026-12-24, nineteenth and twentieth
-#: sessions: X and thetaZ within 0.64 % of the same steps simulated with the full DEM, 1.4 %
-#: at thetaZ's 300 Hz; thetaX, simulated with its cells asleep, up to 2.7 % off at 20-300 Hz, the
-#: estimate's error at its least dwell beside ringing modes: docs/harness.md).
+#: so do the sideways inputs' steps at 93 % fill, where the bed is jammed, that also keep the
+#: cells below the sliding limit, where the DEM puts every cell to sleep (X and Y 5-15 Hz,
+#: thetaZ 5-23, 36-75 and 150-300 Hz; not the rocking thetaX and thetaY, :data:`ROCKING_SHARE`;
+#: since 2026-12-24, nineteenth session: within 0.64 % of the same steps simulated, 1.4 % at
+#: 300 Hz).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

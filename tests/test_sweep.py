@@ -763,11 +763,11 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
 def test_locked_steps_are_the_steps_below_the_sleep_limits():
     """SweepSettings.locked at 93 % fill: the resonance is simulated, the quasi-static limit
     is locked exactly while the base's own acceleration (|H| -> 1 at 5 Hz) stays below half a
-    g, by displacement or acceleration level; any other input (X, thetaX, thetaZ) on the
-    jammed bed while the cells also stay below the sliding limit, half the friction
-    coefficient (0.3) of g (where the DEM would put every cell to sleep); never a sideways
-    input on a bed that is not jammed (25 % fill: it rolls), nor without locked_steps, with a
-    peak refinement, with sleeping off or without particles."""
+    g, by displacement or acceleration level; a sideways input (X, thetaZ) on the jammed bed
+    while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
+    g; never a rocking input (thetaX: its cells move vertically as much as sideways), nor a
+    sideways input on a bed that is not jammed (25 % fill: it rolls), nor without
+    locked_steps, with a peak refinement, with sleeping off or without particles."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
 
     s = dataclasses.replace(PAPER, fills=(0.93,), inputs=("z",)).validated()
@@ -784,9 +784,8 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     assert not s.locked(x, "x", (5.0,), 0.16 * G, "acceleration")[0]
     rz = Case("rz", 0.93).parameters(s)
     np.testing.assert_array_equal(s.locked(rz, "rz", (5.0, 28.0, 300.0), 1e-4), [True, False, True])
-    rx = Case("rx", 0.93).parameters(s)
-    np.testing.assert_array_equal(s.locked(rx, "rx", (5.0, 29.0, 42.0, 300.0), 1e-4), [True, False, True, True])
-    for settings, params, axis in ((s, Case("x", 0.25).parameters(s), "x"),
+    for settings, params, axis in ((s, Case("rx", 0.93).parameters(s), "rx"),
+                                   (s, Case("x", 0.25).parameters(s), "x"),
                                    (s, Case("rz", 0.25).parameters(s), "rz"),
                                    (dataclasses.replace(s, locked_steps=False), z, "z"),
                                    (dataclasses.replace(s, peak_resolution_hz=0.1), z, "z"),
