@@ -73,11 +73,11 @@ def jammed(parameters: dict) -> bool:
     """Whether the settled bed of a case with these FMU parameter values is jammed
     (:attr:`mgsp_core.particles.bed.ParticleBed.jammed`: less than one particle diameter
     above it): no particle can rise over another, so a vertical input shakes the bed as a
-    block whatever its packing, and one cell stands for all (measured: Z at 93 % fill, 0.35 mm of headroom for
-    2 mm balls, one cell within 1.6 % of 7 on every resonant step over three packings, the
-    whole case within 1.7 %; at 75 %, 2.8 mm, one cell put the peak up to 3 % above 7 and a
-    step 11 % off: docs/studies/speed-levers.md, sixteenth session). False without
-    particles."""
+    block whatever its packing, and one cell stands for all (measured: Z at 93 % fill,
+    0.35 mm of headroom for 2 mm balls, one cell within 1.6 % of 7 on every resonant step
+    over three packings, the whole case within 1.7 %; at 75 %, 2.8 mm, one cell put the peak
+    up to 3 % above 7 and a step 11 % off: docs/studies/speed-levers.md, sixteenth session).
+    False without particles."""
     return _jammed(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 

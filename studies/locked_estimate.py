@@ -17,7 +17,7 @@ from harness.case_design import fmu_design, locked_bed_model
 from harness.frf import stepped_sine_frf
 from harness.presets import PAPER, PAPER_OUTPUTS, apply_overrides
 from harness.stepped import measure_stepped
-from harness.sweep import Case, _base_amplitude
+from harness.sweep import Case
 from mgsp_core.coupled.simulator import CoupledSimulator
 from mgsp_core.interface import AXES
 from mgsp_core.particles.bed import locked_bed_design
@@ -34,7 +34,8 @@ def main() -> None:
                                 "frequencies_hz": a.frequencies}).validated()
     case = Case(a.input, a.fill)
     parameters = case.parameters(s)
-    sim = CoupledSimulator(locked_bed_design(fmu_design(parameters)))
+    design = fmu_design(parameters)
+    sim = CoupledSimulator(locked_bed_design(design))
     k = AXES.index(a.input)
     base = np.zeros((3, 6))
 
@@ -45,7 +46,7 @@ def main() -> None:
             out[:, i] = sim.step(h, base)[:6]
         return out
 
-    amplitude, kind = _base_amplitude(case, s)
+    amplitude, kind = s.base_amplitude(a.input, case.level, design.top_platform.radius_m)
     rec = measure_stepped(advance, np.zeros(6), s.run_order(), lambda f: s.communication_step(parameters, f),
                           amplitude, s.dwell_rule(), [AXES.index(o) for o in PAPER_OUTPUTS[a.input]],
                           amplitude_kind=kind)
