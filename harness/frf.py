@@ -325,10 +325,10 @@ def fundamental(t, record, frequency, lines=()):
     return phasor, residual_rms
 
 
-def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count):
+def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count, known=()):
     """The strongest spectral lines of `record` other than its fundamental that can be fitted.
 
-    The fundamental at `frequency` (and an offset) and the lines found so far are removed by
+    The lines `known` come first; the fundamental at `frequency` (and an offset) and the lines found so far are removed by
     least squares (:func:`fundamental`); the largest local maximum of the rest's Hann-windowed
     power spectrum (summed over the rows, zero-padded to at least four times the record,
     refined by the parabola through the logarithm of its bin and its neighbours), at or above
@@ -350,11 +350,13 @@ def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count):
         Lowest frequency of a line [Hz], >= 0.
     count : int
         Most lines, >= 0.
+    known : array_like, optional
+        Lines already found [Hz] (nan ignored), at most `count`: taken as found, not searched.
 
     Returns
     -------
     ndarray, shape (count,)
-        The lines' frequencies [Hz] in the order found, nan-padded.
+        The lines' frequencies [Hz]: `known`, then the others in the order found, nan-padded.
     """
     t = np.asarray(t, dtype=float)
     record = np.atleast_2d(np.asarray(record, dtype=float))
@@ -367,8 +369,13 @@ def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count):
     n = fft.next_fast_len(4 * t.size, real=True)
     bins = fft.rfftfreq(n, t[1] - t[0])
     window = signal.windows.hann(t.size, sym=False)
+    known = np.asarray(known, dtype=float).ravel()
+    known = known[np.isfinite(known)]
+    if known.size > count:
+        raise ValueError(f"known holds {known.size} lines, more than count = {count}")
     lines = np.full(count, np.nan)
-    for j in range(count):
+    lines[:known.size] = known
+    for j in range(known.size, count):
         coef, basis = _sine_fit(t, record, (frequency,), lines[:j])
         power = (np.abs(fft.rfft((record.T - basis @ coef).T * window, n)) ** 2).sum(axis=0)
         k = np.arange(1, power.size - 1)

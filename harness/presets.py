@@ -35,6 +35,7 @@ from harness.case_design import (
     moves_alike,
     simulated_cells,
 )
+from harness.stepped import ESTIMATE_LINES
 from mgsp_core.config import STANDARD_GRAVITY_M_S2, check_cell_count
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS
 from mgsp_core.validation import (
@@ -433,9 +434,9 @@ class SweepSettings:
     def estimator_label(self) -> str:
         """One line saying how the FRFs were estimated."""
         if self.excitation == "stepped" and self.settle_tolerance > 0:
-            return ("ratio of the fundamentals (least squares at the step frequency, with up to two ringing "
-                    "modes fitted beside it where they lie apart from it: step_lines_hz) over the second half "
-                    "of each step's measure windows")
+            return (f"ratio of the fundamentals (least squares at the step frequency, with up to {ESTIMATE_LINES} "
+                    "ringing modes fitted beside it where they lie apart from it over the estimate: step_lines_hz) "
+                    "over the second half of each step's measure windows")
         if self.excitation == "stepped":
             return "ratio of the fundamentals (least squares at the step frequency) over each step's measure window"
         if self.estimator == "tfestimate":
@@ -457,6 +458,9 @@ class SweepSettings:
             # the dwell rule fits each step's ringing lines, in longer windows beside a known
             # line (harness.stepped)
             d["step_line"] = "largest, longer windows beside a known line"
+            # since 2026-12-24 the estimate fits up to ESTIMATE_LINES lines found over its own
+            # samples: every simulated step's estimate changed, so none computed before is reused
+            d["estimate_lines"] = [ESTIMATE_LINES, "over the estimate's samples"]
         if set(self.grid.get("seed", ())) | {self.parameters.get("seed", 0)} != {0}:
             # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
             # its cases computed before are not reused (seed 0's are, unchanged)

@@ -30,11 +30,23 @@ A :class:`DwellRule` says how many windows a step measures:
   window-to-window noise. So with a tolerance > 0, after each window the step's largest
   other spectral lines, up to `RINGING_LINES` (:func:`harness.frf.ringing_lines`, over the
   judged outputs from the step's start), are fitted beside the fundamental in every window
-  of the step and in its estimate (``SteppedRecord.lines_hz``), as long as each lies at
-  least `LINE_SEPARATION_CYCLES` cycles per window from the step frequency and from the
-  others, and at least one cycle per window above 0 Hz; the search ends at the first line
-  that lies closer to the step frequency: it cannot be told apart from the fundamental in a
-  window (at a resonant step, none is fitted).
+  of the step (``SteppedRecord.window_lines_hz``), as long as each lies at least
+  `LINE_SEPARATION_CYCLES` cycles per window from the step frequency and from the others,
+  and at least one cycle per window above 0 Hz; the search ends at the first line that lies
+  closer to the step frequency: it cannot be told apart from the fundamental in a window (at
+  a resonant step, none is fitted).
+
+  The step's estimate, over its second half of windows, is longer than a window and can tell
+  apart lines that a window cannot: a glide sets several lightly damped modes ringing a few
+  Hz apart (the suspension's six). So once a step whose windows fitted a line has ended (off
+  resonance: something rings beside the fundamental), its further lines, up to
+  `ESTIMATE_LINES` with the windows' (found over the whole step: where they lie is better
+  known), are searched over the estimate's samples by the same rule in cycles per estimate
+  instead of per window, and all are fitted beside the fundamental in its estimate
+  (``SteppedRecord.lines_hz``). A step whose windows fitted none (at a resonance) fits none
+  in its estimate either: what lies beside its fundamental is the particles' noise, not a
+  ringing mode. The dwell and the windows are as before: the system's record does not
+  change, only what is read from it.
 
   Such a line keeps a step from settling where a lightly damped mode lies just beside it
   (the structure's 99.3 Hz mode beside the 100 Hz step). So a step that has not settled after
@@ -194,9 +206,13 @@ class SteppedRecord:
         Time spent at each step frequency, settle included [s].
     interval_s : ndarray, shape (n_steps,)
         Sample interval of each step's settle dwell and windows [s].
-    lines_hz : ndarray, shape (n_steps, RINGING_LINES)
-        The lines fitted with each step's fundamental [Hz] (module text), nan-padded (all nan
-        with a tolerance of 0); pass them to :func:`harness.frf.stepped_sine_frf`.
+    lines_hz : ndarray, shape (n_steps, ESTIMATE_LINES)
+        The lines fitted with each step's fundamental in its estimate [Hz] (module text),
+        nan-padded (all nan where its windows fitted none, so with a tolerance of 0); pass them to
+        :func:`harness.frf.stepped_sine_frf`.
+    window_lines_hz : ndarray, shape (n_steps, RINGING_LINES)
+        The lines fitted with the fundamental in each step's windows [Hz], by which the
+        dwell rule judged it (module text), nan-padded (all nan with a tolerance of 0).
     """
 
     excitation: Excitation
@@ -210,6 +226,7 @@ class SteppedRecord:
     dwell_s: np.ndarray
     interval_s: np.ndarray
     lines_hz: np.ndarray
+    window_lines_hz: np.ndarray
 
 
 #: fewest windows of a step with a tolerance > 0
@@ -221,6 +238,12 @@ LINE_SEPARATION_CYCLES = 0.5
 #: most lines fitted beside a step's fundamental: on the linear model the glides leave two
 #: modes ringing in Z/Z, the suspension's and a higher one (docs/studies/stepped-dwell-linear.md)
 RINGING_LINES = 2
+#: most lines fitted beside a step's fundamental in its estimate, found over the estimate's
+#: samples (module text): on the locked bed's structure at 93 % fill, after the glides, four
+#: put the off-resonance steps within 0.36 % of the exact steady state (X's 220 Hz, |H| 0.003,
+#: 3.3 %), where the windows' two left up to 4.6 % (docs/studies/speed-levers.md,
+#: twenty-first session)
+ESTIMATE_LINES = 4
 #: how much further than LINE_SEPARATION_CYCLES the longer windows of a step beside a known
 #: line put it (module text): the line's frequency found in the step's own record may lie
 #: closer than the previous step's estimate
@@ -376,6 +399,14 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
                                                run, windows_h, progress, refine, row)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
+    steps["window_lines_hz"] = steps.pop("lines_hz")
+    steps["lines_hz"] = np.full((frequencies.size, ESTIMATE_LINES), np.nan)
+    for k, (f, (a, b), h) in enumerate(zip(frequencies, steps["measure_slices"], steps["interval_s"])):
+        if np.isfinite(steps["window_lines_hz"][k]).any():  # something rings beside the fundamental
+            span_s = (b - a) * h
+            steps["lines_hz"][k] = ringing_lines(excitation.time[a:b], y[judged, a:b], f,
+                                                 LINE_SEPARATION_CYCLES / span_s, 1.0 / span_s, ESTIMATE_LINES,
+                                                 known=steps["window_lines_hz"][k])
     order = np.argsort(frequencies, kind="stable")
     return SteppedRecord(excitation, y, frequencies[order], **{k: v[order] for k, v in steps.items()})
 

@@ -175,8 +175,8 @@ def run_case(case: Case, settings: SweepSettings, cache_dir=None, fmu_path=None,
         ``step_drift`` [-] (see :mod:`harness.stepped`), ``step_settled`` (bool),
         ``step_dwell_s`` [s] (0 where exact), ``step_communication_step_s`` [s] (nan where
         exact), ``step_locked`` (bool: from the locked bed, :meth:`SweepSettings.locked`); per step
-        (``harness.stepped.RINGING_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
-        the fundamental, nan-padded; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
+        (``harness.stepped.ESTIMATE_LINES``, n_f): ``step_lines_hz`` [Hz], the lines fitted beside
+        the fundamental in the step's estimate, nan-padded; the operating envelope (:data:`ENVELOPE`): the largest bellows stroke [m], bending rotation across
         a flexural hinge [rad] and the surface strain it implies [-], and payload rotation
         [rad] over the run (simulated: from the FMU's outputs at every sample, transients
         included; exact: the steady-state amplitudes at the steps), and whether the stroke
@@ -417,7 +417,7 @@ def _run_linear(case: Case, s: SweepSettings, rm=None) -> _Measured:
     EXACT_RESOLUTION_HZ."""
     from harness.case_design import fmu_design
     from harness.presets import EXACT_RESOLUTION_HZ
-    from harness.stepped import RINGING_LINES, refined_frequencies
+    from harness.stepped import ESTIMATE_LINES, refined_frequencies
     from mgsp_core.structure.modal import leg_transmissibility, modal_transmissibility, reduced_model
 
     design = fmu_design(case.parameters(s))
@@ -449,7 +449,7 @@ def _run_linear(case: Case, s: SweepSettings, rm=None) -> _Measured:
                      per_step={"step_uncertainty": np.zeros(n), "step_drift": np.zeros(n),
                                "step_settled": np.ones(n, dtype=bool), "step_dwell_s": np.zeros(n),
                                "step_communication_step_s": np.full(n, np.nan),
-                               "step_lines_hz": np.full((RINGING_LINES, n), np.nan),
+                               "step_lines_hz": np.full((ESTIMATE_LINES, n), np.nan),
                                "step_locked": np.zeros(n, dtype=bool)},
                      exact=True)
 

@@ -256,6 +256,12 @@ def test_ringing_lines_finds_the_ringing_modes_and_stops_at_one_too_close():
                              separation_hz=5.0, lowest_hz=10.0, count=2)
     assert np.isnan(near).all(), \
         "the largest line, 2.7 Hz from a 31 Hz fundamental, ends the search (the weaker one at 60 Hz is not fitted)"
+    # a known line is taken as found: the search goes on from the next (here 99.3 Hz, even with
+    # the known one placed 0.2 Hz off), and more known lines than count is an error
+    lines = frf.ringing_lines(t, x + second, 42.0, separation_hz=5.0, lowest_hz=10.0, count=2, known=[28.5, np.nan])
+    assert lines[0] == 28.5 and abs(lines[1] - 99.3) < 0.05, f"lines found at {lines} Hz"
+    with pytest.raises(ValueError, match="known"):
+        frf.ringing_lines(t, x, 42.0, separation_hz=5.0, lowest_hz=10.0, count=1, known=[28.3, 99.3])
 
 
 def test_stepped_sine_frf_is_exact_for_fir_in_steady_state():

@@ -253,12 +253,52 @@ def test_off_resonance_steps_fit_the_ringing_mode_and_end_at_the_least_dwell():
     steps = np.array([12.0, 45.0, 30.0, 70.0, 110.0])
     rec, err = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
     off = (np.abs(rec.step_frequency - F_N) > 5.0) & (rec.step_frequency != steps[0])
-    assert_close(rec.lines_hz[off, 0], F_N, atol=0.1, quantity="fitted line [Hz]")
+    assert_close(rec.window_lines_hz[off, 0], F_N, atol=0.1, quantity="fitted line [Hz]")
+    assert_close(rec.lines_hz[off, 0], F_N, atol=0.1, quantity="line fitted in the estimate [Hz]")
     assert (rec.windows[off] == 4).all() and rec.settled[off].all(), f"windows {rec.windows}"
     assert np.abs(err[off]).max() < 0.02, f"relative error of H per step: {np.round(err, 4)}"
     resonant = rec.step_frequency == F_N
-    assert np.isnan(rec.lines_hz[resonant]).all() and rec.windows[resonant].min() > 4, \
+    assert np.isnan(rec.window_lines_hz[resonant]).all() and rec.windows[resonant].min() > 4, \
         "the resonant step dwells until its transient has decayed"
+
+
+def two_mode_system(f1, f2, zeta):
+    """The mean of two base-excited SDOF responses (modes at `f1` and `f2` [Hz], damping
+    `zeta`), discretised (bilinear) at DT: two lightly damped modes a few Hz apart, as the
+    suspension's."""
+    blocks = []
+    for f in (f1, f2):
+        w = 2 * np.pi * f
+        blocks.append((np.array([[0.0, 1.0], [-w**2, -2 * zeta * w]]), np.array([[w**2, 2 * zeta * w]])))
+    a = np.block([[blocks[0][0], np.zeros((2, 2))], [np.zeros((2, 2)), blocks[1][0]]])
+    b = np.array([[0.0], [1.0], [0.0], [1.0]])
+    c = 0.5 * np.hstack([blocks[0][1], blocks[1][1]])
+    return signal.cont2discrete((a, b, c, np.zeros((1, 1))), DT, method="bilinear")[:4]
+
+
+def test_the_estimate_fits_ringing_lines_a_window_cannot_tell_apart():
+    """Modes at 28 and 31 Hz, zeta = 1/600: the glide from 20 to 45 Hz sets both ringing for
+    seconds. 3 Hz apart, they lie 0.3 cycles apart in a 0.1 s window, so the windows cannot
+    fit both (their lines leave the steps after the glide 0.5-14 % off); the estimate, over
+    at least two windows, searches further lines beside the windows' and comes within 2e-3 of
+    the exact steady state at every one of them."""
+    steps = np.array([20.0, 45.0, 60.0, 80.0])
+    system = two_mode_system(28.0, 31.0, 1 / 600)
+    rec = measure_stepped(advancer(system), [0.0], steps, DT, 1e-4, rule(0.02, steps=steps), [0])
+    exact = exact_response(system, rec.step_frequency)
+    t, x = rec.excitation.time, rec.excitation.displacement
+
+    def error(lines):
+        est = stepped_sine_frf(t, x, rec.outputs, rec.step_frequency, rec.measure_slices, lines)
+        return np.abs(est.H[0] / exact - 1.0)
+
+    after = rec.step_frequency > 20.0
+    for lines, windows in zip(rec.lines_hz, rec.window_lines_hz):
+        known = windows[np.isfinite(windows)]
+        np.testing.assert_array_equal(lines[:known.size], known, "the windows' lines come first")
+    assert (np.isfinite(rec.lines_hz[after]).sum(axis=1) > np.isfinite(rec.window_lines_hz[after]).sum(axis=1)).all()
+    assert error(rec.lines_hz)[after].max() < 2e-3, f"error {error(rec.lines_hz)}"
+    assert error(rec.window_lines_hz)[after].min() > 5e-3, f"windows' lines: error {error(rec.window_lines_hz)}"
 
 
 def test_a_step_beside_a_known_line_measures_in_windows_that_separate_it(monkeypatch):
@@ -271,7 +311,7 @@ def test_a_step_beside_a_known_line_measures_in_windows_that_separate_it(monkeyp
     steps = np.array([45.0, 60.0, 33.0])
     rec, err = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
     at = rec.step_frequency == 33.0
-    assert_close(rec.lines_hz[at, 0], F_N, atol=0.1, quantity="fitted line [Hz]")
+    assert_close(rec.window_lines_hz[at, 0], F_N, atol=0.1, quantity="fitted line [Hz]")
     window = np.diff(rec.measure_slices[at][0])[0] / (rec.windows[at][0] - rec.windows[at][0] // 2) * DT
     assert window >= 1.25 * 0.5 / 3.0 - DT, f"window {window} s does not separate 3 Hz"
     assert rec.settled[at].all() and rec.dwell_s[at][0] < 0.3 * 4.0, f"dwell {rec.dwell_s[at]} s"
@@ -279,7 +319,7 @@ def test_a_step_beside_a_known_line_measures_in_windows_that_separate_it(monkeyp
     monkeypatch.setattr("harness.stepped._separating_windows", lambda f, window_s, lines: 1)
     short, err_short = run(rule(0.02, steps=steps), zeta=1 / 600, steps=steps)
     assert not short.settled[at].any() and short.dwell_s[at][0] > 3.9 and abs(err_short[at][0]) > 5e-3
-    assert np.isnan(short.lines_hz[at, 0]).all()
+    assert np.isnan(short.window_lines_hz[at, 0]).all()
     others = ~at
     np.testing.assert_array_equal(rec.measure_slices[others], short.measure_slices[others])
 
