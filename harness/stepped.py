@@ -43,10 +43,11 @@ A :class:`DwellRule` says how many windows a step measures:
   `ESTIMATE_LINES` with the windows' (found over the whole step: where they lie is better
   known), are searched over the estimate's samples by the same rule in cycles per estimate
   instead of per window, and all are fitted beside the fundamental in its estimate
-  (``SteppedRecord.lines_hz``). A step whose windows fitted none (at a resonance) fits none
-  in its estimate either: what lies beside its fundamental is the particles' noise, not a
-  ringing mode. The dwell and the windows are as before: the system's record does not
-  change, only what is read from it.
+  (``SteppedRecord.lines_hz``). A step whose windows fitted none fits none in its estimate
+  either: such are the resonant steps of a loose bed, where what lies beside the fundamental
+  is the particles' noise rather than a ringing mode (searched for all the same, it moved
+  Z/Z at 25 % fill by up to 0.8 %, not shown better). The dwell and the windows are as
+  before: the system's record does not change, only what is read from it.
 
   Such a line keeps a step from settling where a lightly damped mode lies just beside it
   (the structure's 99.3 Hz mode beside the 100 Hz step). So a step that has not settled after
