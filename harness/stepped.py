@@ -400,7 +400,6 @@ def measure_stepped(advance, initial_output, frequencies, dt, amplitude, rule: D
                                                run, windows_h, progress, refine, row)
     excitation = concatenate(blocks)
     y = np.hstack(outputs)[:, :excitation.time.size]
-    steps["window_lines_hz"] = steps.pop("lines_hz")
     steps["lines_hz"] = np.full((frequencies.size, ESTIMATE_LINES), np.nan)
     for k, (f, (a, b), h) in enumerate(zip(frequencies, steps["measure_slices"], steps["interval_s"])):
         if np.isfinite(steps["window_lines_hz"][k]).any():  # something rings beside the fundamental
@@ -530,7 +529,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         The record's blocks in order.
     steps : dict
         ``measure_slices``, ``windows``, ``uncertainty``, ``drift``, ``settled``, ``dwell_s``,
-        ``interval_s``, ``lines_hz`` as in :class:`SteppedRecord`, in run order.
+        ``interval_s``, ``window_lines_hz`` as in :class:`SteppedRecord`, in run order.
     """
     if not callable(dt):
         check_positive("dt", dt)
@@ -540,7 +539,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     sine = ContinuousSine(given[0], interval(given[0]), amplitude, amplitude_kind, rule.ramp_cycles / given[0])
     blocks, run_f, measured = [], [], []
     steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s",
-                             "interval_s", "lines_hz")}
+                             "interval_s", "window_lines_hz")}
 
     def play(block):
         blocks.append(block)
@@ -566,11 +565,11 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         needs_h = refine is not None or rule.tolerance > 0
         starts, first, estimate, *statistics = _measure_windows(
             sine, f, measure / f, t_step, step_start, rule, play, windows_h if needs_h else None,
-            steps["lines_hz"][-1] if steps["lines_hz"] else ())
+            steps["window_lines_hz"][-1] if steps["window_lines_hz"] else ())
         run_f.append(f)
         if refine is not None:
             measured.append((f, float(abs(estimate[row]))))
-        for name, value in zip(("uncertainty", "drift", "settled", "lines_hz"), statistics):
+        for name, value in zip(("uncertainty", "drift", "settled", "window_lines_hz"), statistics):
             steps[name].append(value)
         steps["windows"].append(len(starts))
         steps["measure_slices"].append((starts[first], sine.n_samples))
@@ -582,7 +581,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
         "measure_slices": np.array(steps["measure_slices"], dtype=int).reshape(-1, 2),
         "windows": np.array(steps["windows"], dtype=int), "uncertainty": np.array(steps["uncertainty"]),
         "drift": np.array(steps["drift"]), "settled": np.array(steps["settled"], dtype=bool),
-        "dwell_s": np.array(steps["dwell_s"]), "interval_s": np.array(steps["interval_s"]), "lines_hz": np.array(steps["lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
+        "dwell_s": np.array(steps["dwell_s"]), "interval_s": np.array(steps["interval_s"]), "window_lines_hz": np.array(steps["window_lines_hz"], dtype=float).reshape(-1, RINGING_LINES)}
 
 
 def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, play, windows_h, known_lines=()):
@@ -607,7 +606,7 @@ def _measure_windows(sine, f, window_s, t_step, step_start, rule: DwellRule, pla
     uncertainty, drift : float
         Of the estimate (nan with a tolerance of 0), see :func:`window_statistics`.
     settled : bool
-    lines_hz : ndarray, shape (RINGING_LINES,)
+    window_lines_hz : ndarray, shape (RINGING_LINES,)
         The lines fitted [Hz], nan-padded.
     """
     starts, t_first = [sine.n_samples], sine.time
