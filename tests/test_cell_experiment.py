@@ -11,7 +11,7 @@ from mgsp_core.config import Particles
 from mgsp_core.particles import honeycomb
 from mgsp_core.particles import kernels as dk
 from mgsp_core.particles.bed import PARALLEL_MIN_PARTICLES, bed_from_design, patch_bed
-from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment, shake
+from mgsp_core.particles.cell_experiment import CellExperiment, run_cell_experiment, shake, sideways_mass
 from mgsp_core.validation import InputError
 
 
@@ -130,6 +130,26 @@ def test_wrench_at_rest_is_the_particle_weight_and_moment_about_p_ref(design):
     assert np.array_equal(out2[:3], out[:3])
     m_expected = out[3:] - np.cross(p, out[:3])
     assert np.allclose(out2[3:], m_expected, rtol=1e-9, atol=1e-12)
+
+
+def test_sideways_a_monolayer_rolls_and_a_jammed_bed_is_carried_whole(design):
+    """Free spheres rolling without slip on a floor accelerating at a feel a friction force
+    (2/7) m a (I = 2/5 m r^2, no rolling resistance): a monolayer (25 % fill, the bed one
+    diameter deep) shaken sideways at 0.02 g carries 2/7 of its mass, and dissipates
+    next to nothing. A jammed bed (93 % fill) at the same level sleeps and is carried whole."""
+    g = design.structure.gravity_m_s2
+    loose = patch_bed(design, 3, fill=0.25)
+    assert loose.bed_height_m == pytest.approx(design.particles.diameter_m, rel=1e-3) and not loose.jammed
+    loose.prime()
+    m, eta = sideways_mass(loose, 0.02 * g, 60.0, cycles=6.0)
+    assert m == pytest.approx(2.0 / 7.0, rel=0.01) and abs(eta) < 0.01, f"m_eff / m {m}, loss factor {eta}"
+    jammed = patch_bed(design, 1, fill=0.93)
+    jammed.prime()
+    m, eta = sideways_mass(jammed, 0.02 * g, 20.0, cycles=6.0)
+    assert jammed.jammed and jammed.arrays.sleep.all()
+    assert m == pytest.approx(1.0, abs=2e-3) and abs(eta) < 2e-3, f"m_eff / m {m}, loss factor {eta}"
+    with pytest.raises(InputError, match="level_m_s2"):
+        sideways_mass(jammed, 0.0, 20.0)
 
 
 def test_representative_bed_particle_load_matches_full_honeycomb(design):

@@ -26,7 +26,7 @@ from mgsp_core.particles import kernels as dk
 from mgsp_core.particles.bed import ParticleBed, patch_bed
 from mgsp_core.validation import check_choice, check_integer, check_positive
 
-__all__ = ["CellExperiment", "CellResult", "run_cell_experiment"]
+__all__ = ["CellExperiment", "CellResult", "run_cell_experiment", "sideways_mass"]
 
 
 @dataclass(frozen=True)
@@ -184,3 +184,56 @@ def run_cell_experiment(design: Design, exp: CellExperiment) -> CellResult:
         loss_factor=float(eta), particle_steps=int(nsteps * bed.n_particles),
         wall_time_s=w1 + w2, bed_height_m=bed.bed_height_m, solid_fraction=bed.solid_fraction,
         history=np.vstack([hist1, hist2]))
+
+
+def sideways_mass(bed: ParticleBed, level_m_s2: float, frequency_hz: float, cycles: float = 8.0,
+                  ramp_cycles: float = 2.0) -> tuple[float, float]:
+    """How much of a bed's mass a sideways wall motion carries.
+
+    The walls of a primed bed at rest move along x as ``a(t) = -level sin(2 pi f t)`` times a
+    C2 taper over the first `ramp_cycles` (its derivatives left out), for `cycles` cycles;
+    over the last half, the fundamental of the particles' force on the walls along x, F, is
+    fitted against that of the walls' acceleration: ``F = -(m_eff a + c v)``.
+
+    Parameters
+    ----------
+    bed : ParticleBed
+        Primed (:meth:`ParticleBed.prime` at the origin), the platform frame at the origin.
+    level_m_s2 : float
+        Acceleration amplitude of the walls [m/s^2], > 0.
+    frequency_hz : float
+        [Hz], > 0.
+    cycles, ramp_cycles : float
+        Record and taper length [cycles], cycles > 2 ramp_cycles.
+
+    Returns
+    -------
+    (float, float)
+        ``m_eff`` over the bed's represented mass [-] (1: the bed moves rigidly with its walls;
+        2/7: free spheres rolling without slip on the floor, whose friction carries 2/7 of
+        m a for I = 2/5 m r^2) and the loss factor ``c / (2 pi f m)`` [-].
+    """
+    check_positive("level_m_s2", level_m_s2)
+    check_positive("frequency_hz", frequency_hz)
+    if not cycles > 2.0 * ramp_cycles:
+        raise ValueError(f"cycles = {cycles!r} must exceed twice ramp_cycles = {ramp_cycles!r}")
+    w = 2.0 * math.pi * frequency_hz
+    amp = level_m_s2 / w ** 2
+    n = int(round(cycles / frequency_hz / bed.dt))
+    t = (np.arange(n) + 1) * bed.dt
+    s = np.clip(t * frequency_hz / ramp_cycles, 0.0, 1.0)
+    env = s ** 3 * (10.0 - 15.0 * s + 6.0 * s ** 2)
+    x, v, a = amp * env * np.sin(w * t), amp * env * w * np.cos(w * t), -amp * env * w ** 2 * np.sin(w * t)
+    p_ref = np.zeros(3)
+    u, ud, udd, out, acc = np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(4)
+    force = np.empty(n)
+    for k in range(n):
+        u[0], ud[0], udd[0] = x[k], v[k], a[k]
+        bed.step(p_ref, u, ud, udd, out, acc)
+        force[k] = out[0]
+    half = slice(n // 2, n)
+    basis = np.column_stack([np.sin(w * t[half]), np.cos(w * t[half]), np.ones(n - n // 2)])
+    (fs, fc, _), *_ = np.linalg.lstsq(basis, force[half], rcond=None)
+    # a = -level sin: F = -(m_eff a + c v) = level (m_eff sin - c / w cos)
+    mass = bed.represented_mass_kg
+    return float(fs / level_m_s2 / mass), float(-fc / level_m_s2 / mass)
