@@ -328,13 +328,13 @@ def fundamental(t, record, frequency, lines=()):
 def ringing_lines(t, record, frequency, separation_hz, lowest_hz, count, known=()):
     """The strongest spectral lines of `record` other than its fundamental that can be fitted.
 
-    The lines `known` come first; the fundamental at `frequency` (and an offset) and the lines found so far are removed by
-    least squares (:func:`fundamental`); the largest local maximum of the rest's Hann-windowed
-    power spectrum (summed over the rows, zero-padded to at least four times the record,
-    refined by the parabola through the logarithm of its bin and its neighbours), at or above
-    `lowest_hz` and at least `separation_hz` from every line found, is the next line, up to
-    `count` lines. The search ends early where that maximum lies within `separation_hz` of
-    `frequency`: it cannot be told from the fundamental in a window.
+    The lines `known` come first. The fundamental at `frequency` (and an offset) and the lines
+    found so far are removed by least squares (:func:`fundamental`); the largest local maximum
+    of the rest's Hann-windowed power spectrum (summed over the rows, zero-padded to at least
+    four times the record, refined by the parabola through the logarithm of its bin and its
+    neighbours), at or above `lowest_hz` and at least `separation_hz` from every line found,
+    is the next line, up to `count` lines. The search ends early where that maximum lies
+    within `separation_hz` of `frequency`: it cannot be told from the fundamental in a window.
 
     Parameters
     ----------

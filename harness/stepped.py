@@ -38,8 +38,9 @@ A :class:`DwellRule` says how many windows a step measures:
 
   The step's estimate, over its second half of windows, is longer than a window and can tell
   apart lines that a window cannot: a glide sets several lightly damped modes ringing a few
-  Hz apart (the suspension's six). So once a step whose windows fitted a line has ended (off
-  resonance: something rings beside the fundamental), its further lines, up to
+  Hz apart (the suspension's six). So once a step whose windows fitted a line has ended
+  (something rings beside the fundamental: a mode after a glide, or a harmonic of a bouncing
+  bed), its further lines, up to
   `ESTIMATE_LINES` with the windows' (found over the whole step: where they lie is better
   known), are searched over the estimate's samples by the same rule in cycles per estimate
   instead of per window, and all are fitted beside the fundamental in its estimate
@@ -241,9 +242,9 @@ LINE_SEPARATION_CYCLES = 0.5
 RINGING_LINES = 2
 #: most lines fitted beside a step's fundamental in its estimate, found over the estimate's
 #: samples (module text): on the locked bed's structure at 93 % fill, after the glides, four
-#: put the off-resonance steps within 0.36 % of the exact steady state (X's 220 Hz, |H| 0.003,
-#: 3.3 %), where the windows' two left up to 4.6 % (docs/studies/speed-levers.md,
-#: twenty-first session)
+#: put the off-resonance steps within 0.45 % of the exact steady state (X's 220 Hz, |H| 0.003,
+#: 3.3 %), where the windows' two left up to 4.6 % (X) and 5.8 % (thetaX) off
+#: (docs/studies/speed-levers.md, twenty-first session); six gained nothing
 ESTIMATE_LINES = 4
 #: how much further than LINE_SEPARATION_CYCLES the longer windows of a step beside a known
 #: line put it (module text): the line's frequency found in the step's own record may lie
