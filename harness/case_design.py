@@ -1,6 +1,7 @@
 """What a case's FMU parameter values make of the design: the design itself and its file's
-digest, the representative cells it simulates, whether its bed is jammed, its locked bed's
-model, whether an input moves its cells alike, its DEM step. Each is cached by the values
+digest, the representative cells it simulates, whether its bed is jammed or one layer deep,
+its locked and its rolling bed's models, whether an input moves its cells alike, its DEM
+step. Each is cached by the values
 (in JSON) and the design file's digest, since a case asks for them several times."""
 
 from __future__ import annotations
@@ -91,6 +92,47 @@ def _jammed(parameters_json: str, file_digest: str) -> bool:
     if design.particles.fill_fraction <= 0.0:
         return False
     return bed_from_design(design, representative=1).jammed
+
+
+def monolayer(parameters: dict) -> bool:
+    """Whether every sphere of the settled bed of a case with these FMU parameter values rests
+    on the floor (:attr:`mgsp_core.particles.bed.ParticleBed.monolayer`: 25 % fill of the
+    default design), so that shaken sideways it rolls and carries 2/7 of its mass along the
+    walls (:func:`rolling_bed_model`). False without particles."""
+    return _monolayer(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
+
+
+@functools.lru_cache(maxsize=64)
+def _monolayer(parameters_json: str, file_digest: str) -> bool:
+    """:func:`monolayer` of the FMU parameter values in JSON and the design file's digest
+    (cached: the settled packing is read, or settled the first time)."""
+    from mgsp_core.particles.bed import bed_from_design
+
+    design = fmu_design(json.loads(parameters_json))
+    if design.particles.fill_fraction <= 0.0:
+        return False
+    return bed_from_design(design, representative=1).monolayer
+
+
+def rolling_bed_model(parameters: dict) -> tuple:
+    """(reduced model, reach [m], lift-off limit [m/s^2], rolling limit [m/s^2]) of the bed of
+    a case with these FMU parameter values taken as a rolling monolayer
+    (:func:`mgsp_core.particles.bed.rolling_bed_model`), as :func:`locked_bed_model` gives
+    them for the locked bed: the sideways limit is where the spheres would start to slip
+    (:func:`mgsp_core.particles.bed.rolling_limit`)."""
+    return _rolling_bed_model(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
+
+
+@functools.lru_cache(maxsize=16)
+def _rolling_bed_model(parameters_json: str, file_digest: str) -> tuple:
+    """:func:`rolling_bed_model` of the FMU parameter values in JSON and the design file's
+    digest (cached)."""
+    from mgsp_core.particles.bed import rolling_bed_model, rolling_limit, sleep_limits
+
+    design = fmu_design(json.loads(parameters_json))
+    lift, _ = sleep_limits(design.particles, design.structure.gravity_m_s2, jammed=True)
+    roll = rolling_limit(design.particles, design.structure.gravity_m_s2)
+    return rolling_bed_model(design), design.top_platform.radius_m, lift, roll
 
 
 def locked_bed_model(parameters: dict) -> tuple:

@@ -32,7 +32,9 @@ from harness.case_design import (
     fmu_design,
     jammed,
     locked_bed_model,
+    monolayer,
     moves_alike,
+    rolling_bed_model,
     simulated_cells,
 )
 from harness.stepped import ESTIMATE_LINES
@@ -100,6 +102,16 @@ MAX_STEP_S = 1e-4
 #: (those off resonance cost little now that the cells sleep there)
 #: (docs/studies/speed-levers.md, twentieth session)
 ROCKING_SHARE = 0.5
+#: a rolling monolayer's locked steps (SweepSettings.locked) lie off resonance: where the
+#: step's direct |H| moves by less than this when the suspension's six modes are damped at
+#: ALIKE_DAMPING (what the particles give, a peak of 25) instead of the structure's 1/600, the
+#: rolling spheres' own small dissipation (loss factor 0.001-0.04 on shaken patches) cannot
+#: matter. At X 25 % fill and 1e-4 m it leaves 25-36 Hz simulated and 75 and 150 Hz (beside
+#: higher modes); 42 and 55 Hz pass the rolling limit, 100, 220 and 300 Hz rock the cells
+#: (ROCKING_SHARE). The rolling bed lay within 0.09 % of
+#: the simulated steps at 5-23 Hz and 0.39 % at 42-300 Hz (docs/studies/speed-levers.md,
+#: twenty-first session)
+ROLLING_DAMPING_BOUND = 0.0025
 
 
 @dataclass(frozen=True)
@@ -472,6 +484,11 @@ class SweepSettings:
             # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit and
             # not rocked: their cases at 93 % fill changed, so none computed before is reused
             d["locked_sideways"] = ["jammed, below sleep_fraction x friction x g", ROCKING_SHARE]
+            # since 2026-12-24 a bed one sphere deep too, from its rolling bed (2/7 of its mass
+            # sideways) below sleep_fraction x 3.5 x wall friction x g: X and thetaZ at 25 % fill
+            from mgsp_core.particles.bed import ROLLING_SHARE
+
+            d["locked_rolling"] = ["monolayer", list(ROLLING_SHARE), "sleep_fraction x 3.5 x wall friction x g"]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -521,31 +538,49 @@ class SweepSettings:
         the sideways acceleration at the cells, the payload's horizontal plus its twist times
         the radius, stays below the sliding limit too (``sleep_fraction`` times the friction
         coefficient times g: where the DEM would simulate every cell asleep) and the vertical
-        one at most :data:`ROCKING_SHARE` of it (the bed is shaken sideways, not rocked). All
-        False without `locked_steps`, with a peak
-        refinement, without particles, with sleeping off (``sleep_fraction`` 0), or for a
-        sideways input on a bed that is not jammed (its spheres roll at any level)."""
+        one at most :data:`ROCKING_SHARE` of it (the bed is shaken sideways, not rocked); and
+        likewise for a bed one sphere deep (:func:`~harness.case_design.monolayer`), whose
+        spheres roll, from its rolling bed's model (:func:`~harness.case_design.
+        rolling_bed_model`: 2/7 of its mass sideways) below the rolling limit (where its
+        spheres would start to slip; :meth:`locked_model` says which model). All False without
+        `locked_steps`, with a peak refinement, without particles, with sleeping off
+        (``sleep_fraction`` 0), or for a sideways input on a bed neither jammed nor one sphere
+        deep (its spheres roll over each other at any level)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
             return np.zeros(f.size, dtype=bool)
         alike = moves_alike(parameters, axis)
-        if not alike and not jammed(parameters):
+        still = _still_bed(parameters, alike)
+        if still is None:
             return np.zeros(f.size, dtype=bool)
-        rm, reach_m, lift, slide = locked_bed_model(parameters)
+        rm, reach_m, lift, slide = still
         if lift <= 0.0:
             return np.zeros(f.size, dtype=bool)
         from mgsp_core.structure.modal import modal_transmissibility
 
         w2 = (2.0 * np.pi * f) ** 2
         base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
-        h = np.abs(modal_transmissibility(rm, f)[:, AXES.index(axis), :])
+        k = AXES.index(axis)
+        h = np.abs(modal_transmissibility(rm, f)[:, k, :])
         vertical = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
         below = vertical < lift
         if not alike:
             sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
             below &= (sideways < slide) & (vertical <= ROCKING_SHARE * sideways)
+        if not (alike or jammed(parameters)):  # rolling: off resonance only (ROLLING_DAMPING_BOUND)
+            suspension = np.arange(rm.damping_ratio.size) < 6
+            damped = dataclasses.replace(rm, damping_ratio=np.where(
+                suspension, np.maximum(rm.damping_ratio, ALIKE_DAMPING), rm.damping_ratio))
+            hd = np.abs(modal_transmissibility(damped, f)[k, k, :])
+            below &= np.abs(hd / h[k] - 1.0) < ROLLING_DAMPING_BOUND
         return below
+
+    def locked_model(self, parameters: dict, axis: str):
+        """The reduced model that answers the locked steps (:meth:`locked`) of a case with these
+        FMU parameter values on input `axis`: the locked bed's, or the rolling bed's for a
+        sideways input on a bed one sphere deep."""
+        return _still_bed(parameters, moves_alike(parameters, axis))[0]
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
@@ -655,6 +690,18 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
                       amplitude_rad=PRESET_AMPLITUDE_RAD,
                       estimator="tfestimate",
                       parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
+
+def _still_bed(parameters: dict, alike: bool):
+    """(reduced model, reach [m], lift-off limit [m/s^2], sideways limit [m/s^2]) of the bed
+    that answers a case's locked steps (:meth:`SweepSettings.locked`): the locked bed's for an
+    input that moves the cells alike and vertically or a jammed bed, the rolling bed's for a
+    bed one sphere deep; None for any other."""
+    if alike or jammed(parameters):
+        return locked_bed_model(parameters)
+    if monolayer(parameters):
+        return rolling_bed_model(parameters)
+    return None
+
 
 #: the paper preset: the steady-state transmissibility at the presets' base amplitude,
 #: by a phase-continuous stepped sine over the paper's 5-300 Hz (every 0.5 Hz over the

@@ -343,15 +343,13 @@ def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measur
     """The stepped sine of the case: the steps its locked bed answers
     (:meth:`SweepSettings.locked`) from that bed's linear model, the others simulated
     (:func:`_simulate_stepped`); per step ``step_locked`` says which."""
-    from harness.case_design import locked_bed_model
-
     f = np.asarray(s.frequencies_hz, dtype=float)
     amplitude, kind = _base_amplitude(case, s)
     locked = s.locked(case.parameters(s), case.input, f, amplitude, kind)
     if not locked.any():
         m = _simulate_stepped(case, s, master, progress)
         return dataclasses.replace(m, per_step={**m.per_step, "step_locked": np.zeros(f.size, dtype=bool)})
-    rm = locked_bed_model(case.parameters(s))[0]
+    rm = s.locked_model(case.parameters(s), case.input)
     exact = _run_linear(case, dataclasses.replace(s, frequencies_hz=tuple(f[locked])), rm)
     if locked.all():
         return dataclasses.replace(exact, exact=False, per_step={**exact.per_step, "step_locked": locked})

@@ -80,6 +80,39 @@ def test_too_fast_base_motion_refused_without_change(fresh):
     assert all(np.array_equal(before[k], after[k]) for k in before)
 
 
+def test_rolling_bed_carries_its_mass_whole_vertically_and_two_sevenths_sideways(design):
+    """The rolling monolayer's added mass: with every share 1 the point masses give the locked
+    bed's rigid body but for the spheres' own rotary inertia (exactly, to rounding); with
+    ROLLING_SHARE its translational block is m_bed diag(2/7, 2/7, 1). Its model lies between
+    the empty platform's and the locked bed's, at 2/7 of the way from the one to the other at
+    5 Hz along X (the quasi-static limit, where |H| - 1 grows with the suspended mass; 3 %:
+    the rotations' share differs) and all the way along Z (0.1 %)."""
+    from mgsp_core.particles import kernels as dk
+    from mgsp_core.particles.bed import ROLLING_SHARE, bed_from_design, locked_bed_design, rolling_bed_model
+    from mgsp_core.structure.modal import modal_transmissibility, reduced_model
+
+    filled = dataclasses.replace(design, particles=dataclasses.replace(design.particles, fill_fraction=0.25,
+                                                                       representative_cells=7))
+    bed = bed_from_design(filled)
+    assert bed.monolayer and not bed_from_design(filled, fill=0.5).monolayer
+    ref = np.array([0.0, 0.0, 0.3])
+    rigid = bed.rigid_body().mass_matrix(ref)
+    points = bed.mass_matrix(ref)
+    rotary = bed.prm[dk.P_I] * np.dot(bed.weights, np.diff(bed.arrays.cell_start))
+    np.testing.assert_allclose(points + np.diag([0, 0, 0, rotary, rotary, rotary]), rigid,
+                               rtol=1e-10, atol=1e-12 * np.abs(rigid).max())
+    rolling = bed.mass_matrix(ref, ROLLING_SHARE)
+    m = bed.represented_mass_kg
+    np.testing.assert_allclose(np.diag(rolling)[:3], [2 / 7 * m, 2 / 7 * m, m], rtol=1e-12)
+    empty = dataclasses.replace(filled, particles=dataclasses.replace(filled.particles, fill_fraction=0.0))
+    f = np.array([5.0])
+    h = {name: np.abs(modal_transmissibility(rm, f)[:, :, 0]) for name, rm in
+         (("empty", reduced_model(empty)), ("rolling", rolling_bed_model(filled)),
+          ("locked", reduced_model(locked_bed_design(filled))))}
+    share = (h["rolling"] - h["empty"]) / (h["locked"] - h["empty"])
+    assert share[0, 0] == pytest.approx(2 / 7, rel=0.03) and share[2, 2] == pytest.approx(1.0, rel=1e-3)
+
+
 def test_locked_bed_is_the_payload_plus_the_bed(design):
     """The locked-bed design carries the particles as payload: the mass adds up exactly (the
     represented honeycomb's), the fill is 0, and the Z mode drops as the suspended mass grows,

@@ -765,8 +765,10 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     is locked exactly while the base's own acceleration (|H| -> 1 at 5 Hz) stays below half a
     g, by displacement or acceleration level; a sideways input (X, thetaZ) on the jammed bed
     while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
-    g; never a rocking input (thetaX: its cells move vertically as much as sideways), nor a
-    sideways input on a bed that is not jammed (25 % fill: it rolls), nor without
+    g; never a rocking input (thetaX: its cells move vertically as much as sideways). A bed
+    one sphere deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 Hz at
+    1e-4 m, not 25-36 Hz) come from its rolling bed below the rolling limit (1.05 g times
+    half); a deeper bed that is not jammed (50 % fill) has none, nor any case without
     locked_steps, with a peak refinement, with sleeping off or without particles."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
 
@@ -784,9 +786,16 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     assert not s.locked(x, "x", (5.0,), 0.16 * G, "acceleration")[0]
     rz = Case("rz", 0.93).parameters(s)
     np.testing.assert_array_equal(s.locked(rz, "rz", (5.0, 28.0, 300.0), 1e-4), [True, False, True])
+    x25 = Case("x", 0.25).parameters(s)
+    np.testing.assert_array_equal(s.locked(x25, "x", (5.0, 23.0, 25.0, 29.0, 33.0, 36.0), 1e-4),
+                                  [True, True, False, False, False, False])
+    assert s.locked(x25, "x", (5.0,), 0.45 * G, "acceleration")[0]
+    assert not s.locked(x25, "x", (5.0,), 0.6 * G, "acceleration")[0]
+    assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
     for settings, params, axis in ((s, Case("rx", 0.93).parameters(s), "rx"),
-                                   (s, Case("x", 0.25).parameters(s), "x"),
-                                   (s, Case("rz", 0.25).parameters(s), "rz"),
+                                   (s, Case("rx", 0.25).parameters(s), "rx"),
+                                   (s, Case("x", 0.5).parameters(s), "x"),
+                                   (s, Case("rz", 0.5).parameters(s), "rz"),
                                    (dataclasses.replace(s, locked_steps=False), z, "z"),
                                    (dataclasses.replace(s, peak_resolution_hz=0.1), z, "z"),
                                    (s, {**z, "sleep_fraction": 0.0}, "z"),

@@ -34,7 +34,8 @@ from mgsp_core.particles import kernels as dk
 from mgsp_core.validation import InputError
 
 __all__ = ["damping_beta", "rebound_ratio", "TimeStep", "choose_time_step", "contact_parameters",
-           "ParticleBed", "build_bed", "bed_from_design", "carried_design", "patch_bed", "SETTLE_RESTITUTION",
+           "ParticleBed", "build_bed", "bed_from_design", "carried_design", "patch_bed", "rolling_bed_model",
+           "rolling_limit", "ROLLING_SHARE", "SETTLE_RESTITUTION",
            "MAX_DISTINCT_PACKINGS", "PARALLEL_MIN_PARTICLES"]
 
 #: restitution used while settling a bed (dissipative, to come to rest quickly)
@@ -66,6 +67,12 @@ SLEEP_ROLL_FLOOR = 1e-3
 #: a cell's walls must stay below the sleep limits this long before it may sleep [s] (longer
 #: than a half period above 10 Hz, so that a sine whose peaks cross a limit keeps it awake)
 SLEEP_CALM_S = 0.05
+#: share of a sphere's mass a monolayer (:attr:`ParticleBed.monolayer`) carries along its
+#: walls' x, y and z motion while its spheres roll without slip on the floor and stay on it: a
+#: uniform sphere (I = 2/5 m r^2) on a floor accelerating at a feels a friction force 2/7 m a.
+#: Measured on shaken 7-cell patches at 25 % fill: 0.274-0.286 at 0.005-0.8 g and 20-100 Hz
+#: (tests/test_cell_experiment.py; docs/studies/speed-levers.md, twenty-first session)
+ROLLING_SHARE = (2.0 / 7.0, 2.0 / 7.0, 1.0)
 
 
 def rebound_ratio(beta: float) -> float:
@@ -184,6 +191,14 @@ def sleep_limits(p: Particles, gravity_m_s2: float, jammed: bool) -> tuple[float
     else:
         resist = max(min(p.friction, p.wall_friction, p.rolling_friction), SLEEP_ROLL_FLOOR)
     return p.sleep_fraction * gravity_m_s2, p.sleep_fraction * resist * gravity_m_s2
+
+
+def rolling_limit(p: Particles, gravity_m_s2: float) -> float:
+    """Sideways wall acceleration [m/s^2] below which a monolayer's spheres roll without slip:
+    ``p.sleep_fraction`` of where the floor's friction, 2/7 m a (:data:`ROLLING_SHARE`), reaches
+    ``p.wall_friction`` m g (a = 3.5 mu g: 1.05 g at mu = 0.3, where the shaken patches' share
+    fell from 0.285 at 0.8 g to 0.279 at 1.2 g). 0 where ``p.sleep_fraction`` is 0."""
+    return p.sleep_fraction * p.wall_friction * gravity_m_s2 / ROLLING_SHARE[0]
 
 
 def contact_parameters(p: Particles, inner_apothem_m: float, cell_height_m: float,
@@ -352,6 +367,30 @@ class ParticleBed:
         (:attr:`headroom_m`): no particle can rise over another, so the bed cannot roll and
         moves as a block until it lifts off or slides (False without particles)."""
         return self.n_particles > 0 and self.headroom_m < 2.0 * self.prm[dk.P_R]
+
+    @property
+    def monolayer(self) -> bool:
+        """Whether every sphere of the settled bed rests on the floor: its top lies less than
+        1.5 diameters above it (a sphere resting on others lies 1.8 or more), so that shaken
+        sideways below :func:`rolling_limit` its spheres roll (False without particles)."""
+        return self.n_particles > 0 and self.bed_height_m < 3.0 * self.prm[dk.P_R]
+
+    def mass_matrix(self, ref_m, share=(1.0, 1.0, 1.0)) -> np.ndarray:
+        """6x6 mass matrix [kg, kg m, kg m^2] of the represented particles as point masses for
+        small motions of the reference point `ref_m` (3,) [m] (global coordinates), each
+        carrying `share` (3,) of its mass along x, y and z (:data:`ROLLING_SHARE` for a rolling
+        monolayer; the spheres' own rotary inertia left out)."""
+        from mgsp_core.structure.geometry import point_map
+
+        counts = np.diff(self.arrays.cell_start)
+        w = np.repeat(self.weights, counts) * self.prm[dk.P_M]
+        x = np.repeat(self.geom.cell_pos, counts, axis=0) + self.arrays.x
+        d = np.asarray(share, dtype=float)[:, None]
+        m = np.zeros((6, 6))
+        for wi, xi in zip(w, x):
+            t = point_map(xi - np.asarray(ref_m, dtype=float))
+            m += wi * t.T @ (d * t)
+        return m
 
     @property
     def particle_mass_kg(self) -> float:
@@ -544,6 +583,28 @@ def locked_bed_design(design: Design) -> Design:
                                   cm_height_m=float(total.cm_m[2] - design.geometry.height_m))
     return dataclasses.replace(design, payload=payload,
                                particles=dataclasses.replace(design.particles, fill_fraction=0.0))
+
+
+def rolling_bed_model(design: Design):
+    """The reduced model of the design with its bed as a rolling monolayer: the settled
+    particles of its fill (its representative cells, :func:`bed_from_design`) added to the top
+    body of its structure (:func:`carried_design`, the fill set to 0) as point masses carrying
+    :data:`ROLLING_SHARE` of their mass (all of it vertically, 2/7 sideways), the regime of a
+    monolayer below lift-off and :func:`rolling_limit`. Measured against the DEM at X 25 % fill
+    (14 cells, 1e-4 m): the off-resonance steps 5-23 and 42-300 Hz within 0.39 %, where the
+    locked bed lay up to 5.7 % off (docs/studies/speed-levers.md, twenty-first session)."""
+    from mgsp_core.structure.fem import build_fe_model
+    from mgsp_core.structure.modal import reduce
+
+    bed = bed_from_design(design)
+    empty = carried_design(design, bed)
+    empty = dataclasses.replace(empty, particles=dataclasses.replace(empty.particles, fill_fraction=0.0))
+    fe = build_fe_model(empty)
+    m = fe.m.copy()
+    m[:6, :6] += bed.mass_matrix(fe.ref_m, ROLLING_SHARE)
+    st = design.structure
+    return reduce(dataclasses.replace(fe, m=m), st.damping_ratio, st.cutoff_hz,
+                  np.array([0.0, 0.0, design.geometry.height_m]))
 
 
 def patch_bed(design: Design, n_cells: int, fill: float | None = None,
