@@ -79,19 +79,7 @@ def jammed(parameters: dict) -> bool:
     over three packings, the whole case within 1.7 %; at 75 %, 2.8 mm, one cell put the peak
     up to 3 % above 7 and a step 11 % off: docs/studies/speed-levers.md, sixteenth session).
     False without particles."""
-    return _jammed(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
-
-
-@functools.lru_cache(maxsize=64)
-def _jammed(parameters_json: str, file_digest: str) -> bool:
-    """:func:`jammed` of the FMU parameter values in JSON and the design file's digest
-    (cached: the settled packing is read, or settled the first time)."""
-    from mgsp_core.particles.bed import bed_from_design
-
-    design = fmu_design(json.loads(parameters_json))
-    if design.particles.fill_fraction <= 0.0:
-        return False
-    return bed_from_design(design, representative=1).jammed
+    return _bed_depth(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))[0]
 
 
 def monolayer(parameters: dict) -> bool:
@@ -99,19 +87,20 @@ def monolayer(parameters: dict) -> bool:
     on the floor (:attr:`mgsp_core.particles.bed.ParticleBed.monolayer`: 25 % fill of the
     default design), so that shaken sideways it rolls and carries 2/7 of its mass along the
     walls (:func:`rolling_bed_model`). False without particles."""
-    return _monolayer(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
+    return _bed_depth(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))[1]
 
 
 @functools.lru_cache(maxsize=64)
-def _monolayer(parameters_json: str, file_digest: str) -> bool:
-    """:func:`monolayer` of the FMU parameter values in JSON and the design file's digest
-    (cached: the settled packing is read, or settled the first time)."""
+def _bed_depth(parameters_json: str, file_digest: str) -> tuple:
+    """(:func:`jammed`, :func:`monolayer`) of the FMU parameter values in JSON and the design
+    file's digest (cached: the settled packing is read, or settled the first time)."""
     from mgsp_core.particles.bed import bed_from_design
 
     design = fmu_design(json.loads(parameters_json))
     if design.particles.fill_fraction <= 0.0:
-        return False
-    return bed_from_design(design, representative=1).monolayer
+        return False, False
+    bed = bed_from_design(design, representative=1)
+    return bed.jammed, bed.monolayer
 
 
 def rolling_bed_model(parameters: dict) -> tuple:
