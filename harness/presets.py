@@ -579,8 +579,11 @@ class SweepSettings:
     def locked_model(self, parameters: dict, axis: str):
         """The reduced model that answers the locked steps (:meth:`locked`) of a case with these
         FMU parameter values on input `axis`: the locked bed's, or the rolling bed's for a
-        sideways input on a bed one sphere deep."""
-        return _still_bed(parameters, moves_alike(parameters, axis))[0]
+        sideways input on a bed one sphere deep; None where no step can be locked."""
+        if parameters.get("fill_fraction", 0.0) <= 0.0:
+            return None
+        still = _still_bed(parameters, moves_alike(parameters, axis))
+        return None if still is None else still[0]
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the

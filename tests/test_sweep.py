@@ -792,6 +792,7 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     assert s.locked(x25, "x", (5.0,), 0.45 * G, "acceleration")[0]
     assert not s.locked(x25, "x", (5.0,), 0.6 * G, "acceleration")[0]
     assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
+    assert s.locked_model(Case("x", 0.5).parameters(s), "x") is None and s.locked_model(Case("z", 0.0).parameters(s), "z") is None
     for settings, params, axis in ((s, Case("rx", 0.93).parameters(s), "rx"),
                                    (s, Case("rx", 0.25).parameters(s), "rx"),
                                    (s, Case("x", 0.5).parameters(s), "x"),
