@@ -340,7 +340,7 @@ def _percent(progress, t_stop: float):
 
 
 def _run_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
-    """The stepped sine of the case: the steps its locked bed answers
+    """The stepped sine of the case: the steps its locked (or rolling) bed answers
     (:meth:`SweepSettings.locked`) from that bed's linear model, the others simulated
     (:func:`_simulate_stepped`); per step ``step_locked`` says which."""
     f = np.asarray(s.frequencies_hz, dtype=float)
