@@ -279,7 +279,7 @@ def two_mode_system(f1, f2, zeta):
 def test_the_estimate_fits_ringing_lines_a_window_cannot_tell_apart():
     """Modes at 28 and 31 Hz, zeta = 1/600: the glide from 20 to 45 Hz sets both ringing for
     seconds. 3 Hz apart, they lie 0.3 cycles apart in a 0.1 s window, so the windows cannot
-    fit both (their lines leave the steps after the glide 0.5-14 % off); the estimate, over
+    fit both (their lines leave the steps after the glide 2-14 % off); the estimate, over
     at least two windows, searches further lines beside the windows' and comes within 2e-3 of
     the exact steady state at every one of them."""
     steps = np.array([20.0, 45.0, 60.0, 80.0])
