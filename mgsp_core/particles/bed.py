@@ -70,8 +70,10 @@ SLEEP_CALM_S = 0.05
 #: share of a sphere's mass a monolayer (:attr:`ParticleBed.monolayer`) carries along its
 #: walls' x, y and z motion while its spheres roll without slip on the floor and stay on it: a
 #: uniform sphere (I = 2/5 m r^2) on a floor accelerating at a feels a friction force 2/7 m a.
-#: Measured on shaken 7-cell patches at 25 % fill: 0.274-0.286 at 0.005-0.8 g and 20-100 Hz
-#: (tests/test_cell_experiment.py; docs/studies/speed-levers.md, twenty-first session)
+#: Measured on shaken 7-cell patches at 25 % fill: 0.274-0.286 at 0.005-0.3 g (20 and 60 Hz)
+#: and to 0.8 g at 100 Hz; at 20 Hz 0.266 at 0.5 g and 0.260 at 0.8 g, the loss factor 0.10
+#: and 0.28 (the spheres travel further and strike each other) (tests/test_cell_experiment.py;
+#: docs/studies/speed-levers.md, twenty-first session)
 ROLLING_SHARE = (2.0 / 7.0, 2.0 / 7.0, 1.0)
 
 
@@ -196,8 +198,8 @@ def sleep_limits(p: Particles, gravity_m_s2: float, jammed: bool) -> tuple[float
 def rolling_limit(p: Particles, gravity_m_s2: float) -> float:
     """Sideways wall acceleration [m/s^2] below which a monolayer's spheres roll without slip:
     ``p.sleep_fraction`` of where the floor's friction, 2/7 m a (:data:`ROLLING_SHARE`), reaches
-    ``p.wall_friction`` m g (a = 3.5 mu g: 1.05 g at mu = 0.3, where the shaken patches' share
-    fell from 0.285 at 0.8 g to 0.279 at 1.2 g). 0 where ``p.sleep_fraction`` is 0."""
+    ``p.wall_friction`` m g (a = 3.5 mu g: 1.05 g at mu = 0.3; at 1.2 g the shaken patches'
+    share left 2/7, 0.279 at 100 Hz and 0.52 at 20 Hz). 0 where ``p.sleep_fraction`` is 0."""
     return p.sleep_fraction * p.wall_friction * gravity_m_s2 / ROLLING_SHARE[0]
 
 
