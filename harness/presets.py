@@ -95,12 +95,13 @@ MAX_STEP_S = 1e-4
 #: one (shaken sideways, not rocked: thetaX and thetaY keep every step simulated) [-]. Not for
 #: the bed's sake: simulated with the cells asleep (since 2026-12-24, twentieth session), the
 #: rocking thetaX's off-resonance steps lie off the locked bed by the stepped sine's own error
-#: (up to 2.7 %, the same on the locked bed's structure alone). For the path: without the
-#: share thetaX's band starts from rest at 25 Hz, where its response builds up for seconds,
-#: and its steps 25-26.5 Hz did not settle in 8 s (a whole case at 93 % fill, twentieth
-#: session; peak 41.10 at 29 Hz, within 1.2 % of its reference); its steps stay simulated
-#: (those off resonance cost little now that the cells sleep there)
-#: (docs/studies/speed-levers.md, twentieth session)
+#: (up to 2.7 %, the same on the locked bed's structure alone). Kept in the twentieth session
+#: for the path: without the share thetaX's band starts from rest at 25 Hz, and its steps
+#: 25-26.5 Hz did not settle in 8 s (peak 41.10 at 29 Hz, 4316 s of CPU). But a whole case
+#: with every step simulated from 5 Hz (twenty-first session) left the same steps unsettled
+#: with the same values (2.29, 0.875, 18.6, 11.8 against 2.34, 0.907, 18.7, 11.8; peak 40.94,
+#: 4501 s of CPU, 93.3 s simulated against 83.0): the path is not the reason, and the share is
+#: next to go (docs/studies/speed-levers.md, twentieth and twenty-first sessions)
 ROCKING_SHARE = 0.5
 #: a rolling monolayer's locked steps (SweepSettings.locked) lie off resonance: where the
 #: step's direct |H| moves by less than this when the suspension's six modes are damped at
