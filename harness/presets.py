@@ -543,7 +543,8 @@ class SweepSettings:
         likewise for a bed one sphere deep (:func:`~harness.case_design.monolayer`), whose
         spheres roll, from its rolling bed's model (:func:`~harness.case_design.
         rolling_bed_model`: 2/7 of its mass sideways) below the rolling limit (where its
-        spheres would start to slip; :meth:`locked_model` says which model). All False without
+        spheres would start to slip) and off resonance (:data:`ROLLING_DAMPING_BOUND`;
+        :meth:`locked_model` says which model). All False without
         `locked_steps`, with a peak refinement, without particles, with sleeping off
         (``sleep_fraction`` 0), or for a sideways input on a bed neither jammed nor one sphere
         deep (its spheres roll over each other at any level)."""
