@@ -384,9 +384,7 @@ class ParticleBed:
         monolayer; the spheres' own rotary inertia left out)."""
         from mgsp_core.structure.geometry import point_map
 
-        counts = np.diff(self.arrays.cell_start)
-        w = np.repeat(self.weights, counts) * self.prm[dk.P_M]
-        x = np.repeat(self.geom.cell_pos, counts, axis=0) + self.arrays.x
+        w, x = self._point_masses()
         d = np.asarray(share, dtype=float)[:, None]
         m = np.zeros((6, 6))
         for wi, xi in zip(w, x):
@@ -410,15 +408,20 @@ class ParticleBed:
         particle a point mass plus its own rotary inertia)."""
         from mgsp_core.structure.geometry import RigidBody
 
-        counts = np.diff(self.arrays.cell_start)
-        w = np.repeat(self.weights, counts) * self.prm[dk.P_M]  # (N,) each particle's share [kg]
-        x = np.repeat(self.geom.cell_pos, counts, axis=0) + self.arrays.x
+        w, x = self._point_masses()
         mass = float(w.sum())
         cm = (w[:, None] * x).sum(axis=0) / mass
         r = x - cm
         inertia = (np.eye(3) * (w * (r * r).sum(axis=1)).sum() - (w[:, None] * r).T @ r
-                   + np.eye(3) * self.prm[dk.P_I] * np.dot(self.weights, counts))
+                   + np.eye(3) * self.prm[dk.P_I] * np.dot(self.weights, np.diff(self.arrays.cell_start)))
         return RigidBody(mass, cm, inertia)
+
+    def _point_masses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each particle's represented mass (N,) [kg] (its cell's weight applied) and global
+        position (N, 3) [m]."""
+        counts = np.diff(self.arrays.cell_start)
+        return (np.repeat(self.weights, counts) * self.prm[dk.P_M],
+                np.repeat(self.geom.cell_pos, counts, axis=0) + self.arrays.x)
 
     # --- stepping ----------------------------------------------------------------------
     def step_args(self, p_ref_m):
