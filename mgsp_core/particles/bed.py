@@ -598,18 +598,13 @@ def rolling_bed_model(design: Design):
     monolayer below lift-off and :func:`rolling_limit`. Measured against the DEM at X 25 % fill
     (14 cells, 1e-4 m): the off-resonance steps 5-23 and 42-300 Hz within 0.39 %, where the
     locked bed lay up to 5.7 % off (docs/studies/speed-levers.md, twenty-first session)."""
-    from mgsp_core.structure.fem import build_fe_model
-    from mgsp_core.structure.modal import reduce
+    from mgsp_core.structure.geometry import payload_cm
+    from mgsp_core.structure.modal import reduced_model
 
     bed = bed_from_design(design)
     empty = carried_design(design, bed)
     empty = dataclasses.replace(empty, particles=dataclasses.replace(empty.particles, fill_fraction=0.0))
-    fe = build_fe_model(empty)
-    m = fe.m.copy()
-    m[:6, :6] += bed.mass_matrix(fe.ref_m, ROLLING_SHARE)
-    st = design.structure
-    return reduce(dataclasses.replace(fe, m=m), st.damping_ratio, st.cutoff_hz,
-                  np.array([0.0, 0.0, design.geometry.height_m]))
+    return reduced_model(empty, bed.mass_matrix(payload_cm(empty), ROLLING_SHARE))
 
 
 def patch_bed(design: Design, n_cells: int, fill: float | None = None,

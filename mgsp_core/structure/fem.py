@@ -145,9 +145,11 @@ def _slave(offset: np.ndarray) -> np.ndarray:
     return g
 
 
-def build_fe_model(design: Design) -> FEModel:
+def build_fe_model(design: Design, added_top_mass=None) -> FEModel:
     """Assemble the MGSP's beam-element model for a design, as built (its deviations applied:
-    joints, leg stiffnesses, payload CM and products of inertia)."""
+    joints, leg stiffnesses, payload CM and products of inertia). `added_top_mass` (6, 6)
+    [kg, kg m, kg m^2], optional: a mass matrix added to the top body's about the payload's CM
+    (:func:`~mgsp_core.structure.geometry.payload_cm`), such as a bed's particles."""
     top, base = built_joint_points(design)
     axes, lengths = legs_between(top, base)
     ref = payload_cm(design)
@@ -184,8 +186,10 @@ def build_fe_model(design: Design) -> FEModel:
             K[np.ix_(idx, idx)] += g.T @ ke @ g
             M[np.ix_(idx, idx)] += g.T @ me @ g
             prev = cur
-    return FEModel(0.5 * (M + M.T), 0.5 * (K + K.T), n_s, ref, np.array(nodes), leg_nodes,
-                   np.asarray(axes, dtype=float))
+    M = 0.5 * (M + M.T)
+    if added_top_mass is not None:
+        M[:6, :6] += added_top_mass
+    return FEModel(M, 0.5 * (K + K.T), n_s, ref, np.array(nodes), leg_nodes, np.asarray(axes, dtype=float))
 
 
 @dataclass(frozen=True)

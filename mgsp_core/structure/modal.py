@@ -127,10 +127,11 @@ def _reduce(fe: FEModel, damping_ratio: float, cutoff_hz: float, platform_centre
     )
 
 
-def reduced_model(design: Design) -> ReducedModel:
-    """The design's reduced model with its structure settings (damping ratio, cutoff)."""
+def reduced_model(design: Design, added_top_mass=None) -> ReducedModel:
+    """The design's reduced model with its structure settings (damping ratio, cutoff);
+    `added_top_mass` as :func:`~mgsp_core.structure.fem.build_fe_model`'s."""
     st = design.structure
-    return reduce(build_fe_model(design), st.damping_ratio, st.cutoff_hz,
+    return reduce(build_fe_model(design, added_top_mass), st.damping_ratio, st.cutoff_hz,
                   np.array([0.0, 0.0, design.geometry.height_m]))
 
 
