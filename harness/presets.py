@@ -90,26 +90,13 @@ STEP_FH = 6e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
-#: a sideways input's step on a jammed bed is taken from the locked bed (:meth:`SweepSettings.locked`)
-#: only where the cells' vertical acceleration bound is at most this share of their sideways
-#: one (shaken sideways, not rocked: thetaX and thetaY keep every step simulated) [-]. Not for
-#: the bed's sake: simulated with the cells asleep (since 2026-12-24, twentieth session), the
-#: rocking thetaX's off-resonance steps lie off the locked bed by the stepped sine's own error
-#: (up to 2.7 %, the same on the locked bed's structure alone). Kept in the twentieth session
-#: for the path: without the share thetaX's band starts from rest at 25 Hz, and its steps
-#: 25-26.5 Hz did not settle in 8 s (peak 41.10 at 29 Hz, 4316 s of CPU). But a whole case
-#: with every step simulated from 5 Hz (twenty-first session) left the same steps unsettled
-#: with the same values (2.29, 0.875, 18.6, 11.8 against 2.34, 0.907, 18.7, 11.8; peak 40.94,
-#: 4501 s of CPU, 93.3 s simulated against 83.0): the path is not the reason, and the share is
-#: next to go (docs/studies/speed-levers.md, twentieth and twenty-first sessions)
-ROCKING_SHARE = 0.5
 #: a rolling monolayer's locked steps (SweepSettings.locked) lie off resonance: where the
 #: step's direct |H| moves by less than this when the suspension's six modes are damped at
 #: ALIKE_DAMPING (what the particles give, a peak of 25) instead of the structure's 1/600, the
 #: rolling spheres' own small dissipation (loss factor 0.001-0.04 on shaken patches) cannot
 #: matter. At X 25 % fill and 1e-4 m it leaves 25-36 Hz simulated and 75 and 150 Hz (beside
-#: higher modes); 42 and 55 Hz pass the rolling limit, 100, 220 and 300 Hz rock the cells
-#: (ROCKING_SHARE). The rolling bed lay within 0.09 % of
+#: higher modes); 42 and 55 Hz pass the rolling limit, 100, 220 and 300 Hz the damping bound.
+#: The rolling bed lay within 0.09 % of
 #: the simulated steps at 5-23 Hz and 0.39 % at 42-300 Hz (docs/studies/speed-levers.md,
 #: twenty-first session)
 ROLLING_DAMPING_BOUND = 0.0025
@@ -235,9 +222,8 @@ class SweepSettings:
         there and moves with it. Any other input does so where the bed is jammed
         (:func:`~harness.case_design.jammed`: its spheres cannot roll) and the walls also
         stay below the sliding limit sideways (where the DEM would put every cell to sleep,
-        as the locked bed: :func:`mgsp_core.particles.bed.sleep_limits`) and are shaken
-        sideways rather than rocked (:data:`ROCKING_SHARE`). Results say which
-        (``step_locked``). Not with
+        as the locked bed: :func:`mgsp_core.particles.bed.sleep_limits`), shaken sideways or
+        rocked. Results say which (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
         Local worker processes.
@@ -482,9 +468,10 @@ class SweepSettings:
             d.pop("locked_steps")
         else:
             d["locked_rule"] = "vertical at the cells below sleep_fraction g, tilt at the platform radius"
-            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit and
-            # not rocked: their cases at 93 % fill changed, so none computed before is reused
-            d["locked_sideways"] = ["jammed, below sleep_fraction x friction x g", ROCKING_SHARE]
+            # since 2026-12-24 also sideways inputs on a jammed bed, below the sliding limit,
+            # and since the twenty-second session rocked ones too (thetaX, thetaY): their cases
+            # at 93 % fill changed, so none computed before is reused
+            d["locked_sideways"] = ["jammed, below sleep_fraction x friction x g", "rocked too"]
             # since 2026-12-24 a bed one sphere deep too, from its rolling bed (2/7 of its mass
             # sideways) below sleep_fraction x 3.5 x wall friction x g: X and thetaZ at 25 % fill
             from mgsp_core.particles.bed import ROLLING_SHARE
@@ -538,10 +525,9 @@ class SweepSettings:
         the bed is jammed (:func:`~harness.case_design.jammed`: its spheres cannot roll), and
         the sideways acceleration at the cells, the payload's horizontal plus its twist times
         the radius, stays below the sliding limit too (``sleep_fraction`` times the friction
-        coefficient times g: where the DEM would simulate every cell asleep) and the vertical
-        one at most :data:`ROCKING_SHARE` of it (the bed is shaken sideways, not rocked); and
-        likewise for a bed one sphere deep (:func:`~harness.case_design.monolayer`), whose
-        spheres roll, from its rolling bed's model (:func:`~harness.case_design.
+        coefficient times g: where the DEM would simulate every cell asleep), shaken sideways
+        or rocked; and likewise for a bed one sphere deep (:func:`~harness.case_design.
+        monolayer`), whose spheres roll, from its rolling bed's model (:func:`~harness.case_design.
         rolling_bed_model`: 2/7 of its mass sideways) below the rolling limit (where its
         spheres would start to slip) and off resonance (:data:`ROLLING_DAMPING_BOUND`;
         :meth:`locked_model` says which model). All False without
@@ -569,7 +555,7 @@ class SweepSettings:
         below = vertical < lift
         if not alike:
             sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
-            below &= (sideways < slide) & (vertical <= ROCKING_SHARE * sideways)
+            below &= sideways < slide
         if not (alike or jammed(parameters)):  # rolling: off resonance only (ROLLING_DAMPING_BOUND)
             suspension = np.arange(rm.damping_ratio.size) < 6
             damped = dataclasses.replace(rm, damping_ratio=np.where(
@@ -729,9 +715,9 @@ def _still_bed(parameters: dict, alike: bool):
 #: within 0.81 % of every step simulated, 0.37-0.38 of the CPU time, seventeenth session);
 #: so do the sideways inputs' steps at 93 % fill, where the bed is jammed, that also keep the
 #: cells below the sliding limit, where the DEM puts every cell to sleep (X and Y 5-15 Hz,
-#: thetaZ 5-23, 36-75 and 150-300 Hz; not the rocking thetaX and thetaY, :data:`ROCKING_SHARE`;
-#: since 2026-12-24, nineteenth session: within 0.64 % of the same steps simulated, 1.4 % at
-#: 300 Hz).
+#: thetaZ and the rocking thetaX and thetaY 5-23 and 36-300 Hz; since 2026-12-24, nineteenth
+#: session: within 0.64 % of the same steps simulated, 1.4 % at thetaZ's 300 Hz; thetaX and
+#: thetaY since the twenty-second session: thetaX within 0.70 % of its steps simulated).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

@@ -765,10 +765,10 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     is locked exactly while the base's own acceleration (|H| -> 1 at 5 Hz) stays below half a
     g, by displacement or acceleration level; a sideways input (X, thetaZ) on the jammed bed
     while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
-    g; never a rocking input (thetaX: its cells move vertically as much as sideways). A bed
-    one sphere deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 Hz at
-    1e-4 m, not 25-36 Hz) come from its rolling bed below the rolling limit (1.05 g times
-    half); a deeper bed that is not jammed (50 % fill) has none, nor any case without
+    g, rocked too (thetaX off resonance, 5-23 and 36-300 Hz at 1e-4 rad). A bed one sphere
+    deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 Hz at 1e-4 m, not
+    25-36 Hz; thetaX 5-23, 42 and 55 Hz) come from its rolling bed below the rolling limit
+    (1.05 g times half); a deeper bed that is not jammed (50 % fill) has none, nor any case without
     locked_steps, with a peak refinement, with sleeping off or without particles."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
 
@@ -786,16 +786,21 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     assert not s.locked(x, "x", (5.0,), 0.16 * G, "acceleration")[0]
     rz = Case("rz", 0.93).parameters(s)
     np.testing.assert_array_equal(s.locked(rz, "rz", (5.0, 28.0, 300.0), 1e-4), [True, False, True])
+    rx = Case("rx", 0.93).parameters(s)
+    np.testing.assert_array_equal(s.locked(rx, "rx", (5.0, 23.0, 25.0, 29.0, 33.0, 36.0, 300.0), 1e-4),
+                                  [True, True, False, False, False, True, True])
     x25 = Case("x", 0.25).parameters(s)
     np.testing.assert_array_equal(s.locked(x25, "x", (5.0, 23.0, 25.0, 29.0, 33.0, 36.0), 1e-4),
                                   [True, True, False, False, False, False])
     assert s.locked(x25, "x", (5.0,), 0.45 * G, "acceleration")[0]
     assert not s.locked(x25, "x", (5.0,), 0.6 * G, "acceleration")[0]
+    rx25 = Case("rx", 0.25).parameters(s)
+    np.testing.assert_array_equal(s.locked(rx25, "rx", (5.0, 23.0, 29.0, 36.0, 42.0, 55.0, 100.0), 1e-4),
+                                  [True, True, False, False, True, True, False])
     assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
     assert s.locked_model(Case("x", 0.5).parameters(s), "x") is None and s.locked_model(Case("z", 0.0).parameters(s), "z") is None
-    for settings, params, axis in ((s, Case("rx", 0.93).parameters(s), "rx"),
-                                   (s, Case("rx", 0.25).parameters(s), "rx"),
-                                   (s, Case("x", 0.5).parameters(s), "x"),
+    for settings, params, axis in ((s, Case("x", 0.5).parameters(s), "x"),
+                                   (s, Case("rx", 0.5).parameters(s), "rx"),
                                    (s, Case("rz", 0.5).parameters(s), "rz"),
                                    (dataclasses.replace(s, locked_steps=False), z, "z"),
                                    (dataclasses.replace(s, peak_resolution_hz=0.1), z, "z"),
