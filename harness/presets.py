@@ -90,16 +90,18 @@ STEP_FH = 6e-3
 #: structural sub-step without particles); the step guard and a sleeping cell's wake-up are
 #: judged once per communication step
 MAX_STEP_S = 1e-4
-#: a rolling monolayer's locked steps (SweepSettings.locked) lie off resonance: where the
+#: the sideways locked steps (SweepSettings.locked) of a bed whose spheres can move along its
+#: walls, a rolling monolayer or a loose bed of several layers, lie off resonance: where the
 #: step's direct |H| moves by less than this when the suspension's six modes are damped at
 #: ALIKE_DAMPING (what the particles give, a peak of 25) instead of the structure's 1/600, the
-#: rolling spheres' own small dissipation (loss factor 0.001-0.04 on shaken patches) cannot
-#: matter. At X 25 % fill and 1e-4 m it leaves 25-36 Hz simulated and 75 and 150 Hz (beside
-#: higher modes); 42 and 55 Hz pass the rolling limit, 100, 220 and 300 Hz the damping bound.
-#: The rolling bed lay within 0.09 % of
+#: bed's own small dissipation there (loss factors 0.001-0.04 rolling, up to 0.02 for the
+#: loose beds below 0.1 g, on shaken patches) cannot matter. At X 25 % fill and 1e-4 m it
+#: leaves 25-36 Hz simulated and 75 and 150 Hz (beside higher modes); 42 and 55 Hz pass the
+#: rolling limit, 100, 220 and 300 Hz the damping bound. The rolling bed lay within 0.09 % of
 #: the simulated steps at 5-23 Hz and 0.39 % at 42-300 Hz (docs/studies/speed-levers.md,
-#: twenty-first session)
-ROLLING_DAMPING_BOUND = 0.0025
+#: twenty-first session), the locked bed within 0.31 % of a loose bed's steps that it takes
+#: (twenty-second session)
+OFF_RESONANCE_BOUND = 0.0025
 
 
 @dataclass(frozen=True)
@@ -223,7 +225,9 @@ class SweepSettings:
         (:func:`~harness.case_design.jammed`: its spheres cannot roll) and the walls also
         stay below the sliding limit sideways (where the DEM would put every cell to sleep,
         as the locked bed: :func:`mgsp_core.particles.bed.sleep_limits`), shaken sideways or
-        rocked. Results say which (``step_locked``). Not with
+        rocked; where its spheres can move along the walls (a monolayer rolls, a loose bed of
+        several layers carries 0.95-0.99 of its mass sideways up to about 0.3 g), also off
+        resonance (:data:`OFF_RESONANCE_BOUND`). Results say which (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
         Local worker processes.
@@ -477,6 +481,9 @@ class SweepSettings:
             from mgsp_core.particles.bed import ROLLING_SHARE
 
             d["locked_rolling"] = ["monolayer", list(ROLLING_SHARE), "sleep_fraction x 3.5 x wall friction x g"]
+            # since the twenty-second session a loose bed of several layers too, from the locked
+            # bed below sleep_fraction x friction x g and off resonance: 50 and 75 % fill
+            d["locked_loose"] = ["several layers, below sleep_fraction x friction x g", OFF_RESONANCE_BOUND]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -529,20 +536,16 @@ class SweepSettings:
         or rocked; and likewise for a bed one sphere deep (:func:`~harness.case_design.
         monolayer`), whose spheres roll, from its rolling bed's model (:func:`~harness.case_design.
         rolling_bed_model`: 2/7 of its mass sideways) below the rolling limit (where its
-        spheres would start to slip) and off resonance (:data:`ROLLING_DAMPING_BOUND`;
-        :meth:`locked_model` says which model). All False without
-        `locked_steps`, with a peak refinement, without particles, with sleeping off
-        (``sleep_fraction`` 0), or for a sideways input on a bed neither jammed nor one sphere
-        deep (its spheres roll over each other at any level)."""
+        spheres would start to slip), and for a loose bed of several layers from the locked
+        bed below the sliding limit, both off resonance (:data:`OFF_RESONANCE_BOUND`;
+        :meth:`locked_model` says which model). All False without `locked_steps`, with a peak
+        refinement, without particles or with sleeping off (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
             return np.zeros(f.size, dtype=bool)
         alike = moves_alike(parameters, axis)
-        still = _still_bed(parameters, alike)
-        if still is None:
-            return np.zeros(f.size, dtype=bool)
-        rm, reach_m, lift, slide = still
+        rm, reach_m, lift, slide = _still_bed(parameters, alike)
         if lift <= 0.0:
             return np.zeros(f.size, dtype=bool)
         from mgsp_core.structure.modal import modal_transmissibility
@@ -556,22 +559,21 @@ class SweepSettings:
         if not alike:
             sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
             below &= sideways < slide
-        if not (alike or jammed(parameters)):  # rolling: off resonance only (ROLLING_DAMPING_BOUND)
+        if not (alike or jammed(parameters)):  # rolling or loose: off resonance only
             suspension = np.arange(rm.damping_ratio.size) < 6
             damped = dataclasses.replace(rm, damping_ratio=np.where(
                 suspension, np.maximum(rm.damping_ratio, ALIKE_DAMPING), rm.damping_ratio))
             hd = np.abs(modal_transmissibility(damped, f)[k, k, :])
-            below &= np.abs(hd / h[k] - 1.0) < ROLLING_DAMPING_BOUND
+            below &= np.abs(hd / h[k] - 1.0) < OFF_RESONANCE_BOUND
         return below
 
     def locked_model(self, parameters: dict, axis: str):
         """The reduced model that answers the locked steps (:meth:`locked`) of a case with these
         FMU parameter values on input `axis`: the locked bed's, or the rolling bed's for a
-        sideways input on a bed one sphere deep; None where no step can be locked."""
+        sideways input on a bed one sphere deep; None without particles."""
         if parameters.get("fill_fraction", 0.0) <= 0.0:
             return None
-        still = _still_bed(parameters, moves_alike(parameters, axis))
-        return None if still is None else still[0]
+        return _still_bed(parameters, moves_alike(parameters, axis))[0]
 
     def case_parameters(self, parameters: dict, axis: str) -> dict:
         """The FMU parameter values of a case on input `axis`: `parameters` with the
@@ -684,14 +686,11 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
 
 def _still_bed(parameters: dict, alike: bool):
     """(reduced model, reach [m], lift-off limit [m/s^2], sideways limit [m/s^2]) of the bed
-    that answers a case's locked steps (:meth:`SweepSettings.locked`): the locked bed's for an
-    input that moves the cells alike and vertically or a jammed bed, the rolling bed's for a
-    bed one sphere deep; None for any other."""
-    if alike or jammed(parameters):
-        return locked_bed_model(parameters)
-    if monolayer(parameters):
+    that answers a case's locked steps (:meth:`SweepSettings.locked`): the rolling bed's for a
+    sideways input on a bed one sphere deep, the locked bed's for any other."""
+    if not alike and monolayer(parameters):
         return rolling_bed_model(parameters)
-    return None
+    return locked_bed_model(parameters)
 
 
 #: the paper preset: the steady-state transmissibility at the presets' base amplitude,
@@ -717,7 +716,11 @@ def _still_bed(parameters: dict, alike: bool):
 #: cells below the sliding limit, where the DEM puts every cell to sleep (X and Y 5-15 Hz,
 #: thetaZ and the rocking thetaX and thetaY 5-23 and 36-300 Hz; since 2026-12-24, nineteenth
 #: session: within 0.64 % of the same steps simulated, 1.4 % at thetaZ's 300 Hz; thetaX and
-#: thetaY since the twenty-second session: thetaX within 0.70 % of its steps simulated).
+#: thetaY since the twenty-second session: thetaX within 0.70 % of its steps simulated); at
+#: 25 % fill the sideways inputs' steps off resonance below the rolling limit from the rolling
+#: bed (twenty-first session), at 50 and 75 % those below the sliding limit from the locked bed
+#: (X and Y 5-15 Hz, the rotations 7-8 steps; within 0.58 % of the same steps simulated,
+#: twenty-second session).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

@@ -9,7 +9,7 @@ import control
 import numpy as np
 import pytest
 
-from harness.case_design import jammed
+from harness.case_design import jammed, locked_bed_model
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
@@ -768,8 +768,9 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     g, rocked too (thetaX off resonance, 5-23 and 36-300 Hz at 1e-4 rad). A bed one sphere
     deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 Hz at 1e-4 m, not
     25-36 Hz; thetaX 5-23, 42 and 55 Hz) come from its rolling bed below the rolling limit
-    (1.05 g times half); a deeper bed that is not jammed (50 % fill) has none, nor any case without
-    locked_steps, with a peak refinement, with sleeping off or without particles."""
+    (1.05 g times half); a loose bed of several layers (50 % fill) takes the locked bed's
+    steps below the sliding limit off resonance (X 5-15 Hz); no case without locked_steps,
+    with a peak refinement, with sleeping off or without particles takes any."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
 
     s = dataclasses.replace(PAPER, fills=(0.93,), inputs=("z",)).validated()
@@ -798,11 +799,12 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     np.testing.assert_array_equal(s.locked(rx25, "rx", (5.0, 23.0, 29.0, 36.0, 42.0, 55.0, 100.0), 1e-4),
                                   [True, True, False, False, True, True, False])
     assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
-    assert s.locked_model(Case("x", 0.5).parameters(s), "x") is None and s.locked_model(Case("z", 0.0).parameters(s), "z") is None
-    for settings, params, axis in ((s, Case("x", 0.5).parameters(s), "x"),
-                                   (s, Case("rx", 0.5).parameters(s), "rx"),
-                                   (s, Case("rz", 0.5).parameters(s), "rz"),
-                                   (dataclasses.replace(s, locked_steps=False), z, "z"),
+    x50 = Case("x", 0.5).parameters(s)
+    np.testing.assert_array_equal(s.locked(x50, "x", (5.0, 15.0, 20.0, 29.0, 100.0), 1e-4),
+                                  [True, True, False, False, False])
+    assert not s.locked(x50, "x", (15.0,), 0.16 * G, "acceleration")[0]  # above the sliding limit
+    assert s.locked_model(x50, "x") is locked_bed_model(x50)[0] and s.locked_model(Case("z", 0.0).parameters(s), "z") is None
+    for settings, params, axis in ((dataclasses.replace(s, locked_steps=False), z, "z"),
                                    (dataclasses.replace(s, peak_resolution_hz=0.1), z, "z"),
                                    (s, {**z, "sleep_fraction": 0.0}, "z"),
                                    (s, Case("z", 0.0).parameters(s), "z")):
@@ -817,7 +819,6 @@ def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_pat
     and are its reduced model's modal sum exactly (python-control's model of it to 1e-12 of
     the response); 40 Hz is simulated, bit for bit the case of that step alone (from rest);
     the results and the summary say which steps."""
-    from harness.case_design import locked_bed_model
     from mgsp_core.structure.linear import transmissibility
     from mgsp_core.structure.modal import modal_transmissibility
 
