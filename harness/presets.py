@@ -99,7 +99,7 @@ MAX_STEP_S = 1e-4
 #: leaves 25-36 Hz simulated and 75 and 150 Hz (beside higher modes); 42 and 55 Hz pass the
 #: rolling limit, 100, 220 and 300 Hz the damping bound. The rolling bed lay within 0.09 % of
 #: the simulated steps at 5-23 Hz and 0.39 % at 42-300 Hz (docs/studies/speed-levers.md,
-#: twenty-first session), the locked bed within 0.31 % of a loose bed's steps that it takes
+#: twenty-first session), the locked bed within 0.58 % of a loose bed's steps that it takes
 #: (twenty-second session)
 OFF_RESONANCE_BOUND = 0.0025
 
@@ -226,7 +226,7 @@ class SweepSettings:
         stay below the sliding limit sideways (where the DEM would put every cell to sleep,
         as the locked bed: :func:`mgsp_core.particles.bed.sleep_limits`), shaken sideways or
         rocked; where its spheres can move along the walls (a monolayer rolls, a loose bed of
-        several layers carries 0.95-0.99 of its mass sideways up to about 0.3 g), also off
+        several layers carries 0.93-0.99 of its mass sideways up to about 0.3 g), also off
         resonance (:data:`OFF_RESONANCE_BOUND`). Results say which (``step_locked``). Not with
         `peak_resolution_hz` (a refined peak's neighbours are simulated steps).
     jobs : int
@@ -537,7 +537,8 @@ class SweepSettings:
         monolayer`), whose spheres roll, from its rolling bed's model (:func:`~harness.case_design.
         rolling_bed_model`: 2/7 of its mass sideways) below the rolling limit (where its
         spheres would start to slip), and for a loose bed of several layers from the locked
-        bed below the sliding limit, both off resonance (:data:`OFF_RESONANCE_BOUND`;
+        bed below the jammed bed's sliding limit (up to which such a bed carried 0.93-0.99 of
+        its mass sideways in the simulated steps), both off resonance (:data:`OFF_RESONANCE_BOUND`;
         :meth:`locked_model` says which model). All False without `locked_steps`, with a peak
         refinement, without particles or with sleeping off (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
