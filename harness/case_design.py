@@ -104,11 +104,12 @@ def _bed_depth(parameters_json: str, file_digest: str) -> tuple:
 
 
 def rolling_bed_model(parameters: dict) -> tuple:
-    """(reduced model, reach [m], lift-off limit [m/s^2], rolling limit [m/s^2]) of the bed of
-    a case with these FMU parameter values taken as a rolling monolayer
-    (:func:`mgsp_core.particles.bed.rolling_bed_model`), as :func:`locked_bed_model` gives
-    them for the locked bed: the sideways limit is where the spheres would start to slip
-    (:func:`mgsp_core.particles.bed.rolling_limit`)."""
+    """(reduced model, reach [m], lift-off limit [m/s^2], rolling limit [m/s^2], carried mass
+    (6, 6) [kg, kg m, kg m^2]) of the bed of a case with these FMU parameter values taken as a
+    rolling monolayer (:func:`mgsp_core.particles.bed.rolling_bed_model`), as
+    :func:`locked_bed_model` gives them for the locked bed: the sideways limit is where the
+    spheres would start to slip (:func:`mgsp_core.particles.bed.rolling_limit`), the carried
+    mass the bed's as the model carries it (2/7 sideways), about the model's payload CM."""
     return _rolling_bed_model(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 
@@ -116,24 +117,33 @@ def rolling_bed_model(parameters: dict) -> tuple:
 def _rolling_bed_model(parameters_json: str, file_digest: str) -> tuple:
     """:func:`rolling_bed_model` of the FMU parameter values in JSON and the design file's
     digest (cached)."""
-    from mgsp_core.particles.bed import rolling_bed_model, rolling_limit, sleep_limits
+    from mgsp_core.particles.bed import (
+        ROLLING_SHARE,
+        bed_from_design,
+        rolling_bed_model,
+        rolling_limit,
+        sleep_limits,
+    )
 
     design = fmu_design(json.loads(parameters_json))
     lift, _ = sleep_limits(design.particles, design.structure.gravity_m_s2, jammed=True)
     roll = rolling_limit(design.particles, design.structure.gravity_m_s2)
-    return rolling_bed_model(design), design.top_platform.radius_m, lift, roll
+    rm = rolling_bed_model(design)
+    carried = bed_from_design(design).mass_matrix(rm.ref_m, ROLLING_SHARE)
+    return rm, design.top_platform.radius_m, lift, roll, carried
 
 
 def locked_bed_model(parameters: dict) -> tuple:
-    """(reduced model, reach [m], lift-off limit [m/s^2], sliding limit [m/s^2]) of the
-    locked bed of a case with these FMU parameter values
+    """(reduced model, reach [m], lift-off limit [m/s^2], sliding limit [m/s^2], carried mass
+    (6, 6) [kg, kg m, kg m^2]) of the locked bed of a case with these FMU parameter values
     (:func:`mgsp_core.particles.bed.locked_bed_design` of its design, its representative
     cells): the model of :meth:`harness.presets.SweepSettings.locked` and of the steps it
     answers, the top platform's radius, the bed's downward sleep limit
-    (``particles.sleep_fraction`` times g) and the sideways acceleration at which a bed that
+    (``particles.sleep_fraction`` times g), the sideways acceleration at which a bed that
     cannot roll (:func:`jammed`) would slide (``sleep_fraction`` times the smaller of the
     particle and wall friction coefficients times g): the sleep limits of a jammed bed,
-    :func:`mgsp_core.particles.bed.sleep_limits`."""
+    :func:`mgsp_core.particles.bed.sleep_limits`; and the bed's particles as point masses
+    about the model's payload CM."""
     return _locked_bed_model(json.dumps(parameters, sort_keys=True), design_file_digest(parameters))
 
 
@@ -141,12 +151,13 @@ def locked_bed_model(parameters: dict) -> tuple:
 def _locked_bed_model(parameters_json: str, file_digest: str) -> tuple:
     """:func:`locked_bed_model` of the FMU parameter values in JSON and the design file's
     digest (cached: the packing is settled or read and the structure reduced)."""
-    from mgsp_core.particles.bed import locked_bed_design, sleep_limits
+    from mgsp_core.particles.bed import bed_from_design, locked_bed_design, sleep_limits
     from mgsp_core.structure.modal import reduced_model
 
     design = fmu_design(json.loads(parameters_json))
     lift, slide = sleep_limits(design.particles, design.structure.gravity_m_s2, jammed=True)
-    return reduced_model(locked_bed_design(design)), design.top_platform.radius_m, lift, slide
+    rm = reduced_model(locked_bed_design(design))
+    return rm, design.top_platform.radius_m, lift, slide, bed_from_design(design).mass_matrix(rm.ref_m)
 
 
 def moves_alike(parameters: dict, axis: str) -> bool:

@@ -92,16 +92,20 @@ STEP_FH = 6e-3
 MAX_STEP_S = 1e-4
 #: the sideways locked steps (SweepSettings.locked) of a bed whose spheres can move along its
 #: walls, a rolling monolayer or a loose bed of several layers, lie off resonance: where the
-#: step's direct |H| moves by less than this when the suspension's six modes are damped at
-#: ALIKE_DAMPING (what the particles give, a peak of 25) instead of the structure's 1/600, the
-#: bed's own small dissipation there (loss factors 0.001-0.04 rolling, up to 0.02 for the
-#: loose beds below 0.1 g, on shaken patches) cannot matter. At X 25 % fill and 1e-4 m it
-#: leaves 25-36 Hz simulated and 75 and 150 Hz (beside higher modes); 42 and 55 Hz pass the
-#: rolling limit, 100, 220 and 300 Hz the damping bound. The rolling bed lay within 0.09 % of
-#: the simulated steps at 5-23 Hz and 0.39 % at 42-300 Hz (docs/studies/speed-levers.md,
-#: twenty-first session), the locked bed within 0.58 % of a loose bed's steps that it takes
-#: (twenty-second session)
+#: step's direct |H| moves by less than OFF_RESONANCE_BOUND when the bed's mass, as its model
+#: carries it, is given the loss factor BED_LOSS_FACTOR (a complex mass added to the top body,
+#: :func:`mgsp_core.structure.modal.added_mass_transmissibility`), twice the largest that
+#: shaken patches showed below the rule's limits (0.103 for a monolayer at 0.5 g and 20 Hz,
+#: 0.057 for a bed of two layers at 0.2 g; docs/studies/speed-levers.md, twenty-first and
+#: twenty-second sessions): the bed's own dissipation there cannot matter. Until the
+#: twenty-third session the suspension's six modes were damped at ALIKE_DAMPING instead, a
+#: loss in the legs, which at 75-300 Hz moves |H| through the legs' path (up to 10 % at 300
+#: Hz) where a loss in the top body hardly does: X at 25 % fill's 75, 150 and 300 Hz lay within
+#: 0.093 % of the rolling bed simulated, and were simulated. Since then (1e-4 m, 1e-4 rad):
+#: X and Y at 25 % fill 5-23, 75, 150, 300 Hz; thetaX 25-27.5, 33, 36 and 75-300 Hz more
+#: (docs/studies/speed-levers.md, twenty-third session)
 OFF_RESONANCE_BOUND = 0.0025
+BED_LOSS_FACTOR = 0.2
 
 
 @dataclass(frozen=True)
@@ -484,6 +488,9 @@ class SweepSettings:
             # since the twenty-second session a loose bed of several layers too, from the locked
             # bed below sleep_fraction x friction x g and off resonance: 50 and 75 % fill
             d["locked_loose"] = ["several layers, below sleep_fraction x friction x g", OFF_RESONANCE_BOUND]
+            # since the twenty-third session off resonance by a loss in the bed, not in the
+            # legs: the rolling and loose beds' cases changed
+            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -538,7 +545,8 @@ class SweepSettings:
         rolling_bed_model`: 2/7 of its mass sideways) below the rolling limit (where its
         spheres would start to slip), and for a loose bed of several layers from the locked
         bed below the jammed bed's sliding limit (up to which such a bed carried 0.93-0.99 of
-        its mass sideways in the simulated steps), both off resonance (:data:`OFF_RESONANCE_BOUND`;
+        its mass sideways in the simulated steps), both off resonance (where the bed given a
+        loss, :data:`BED_LOSS_FACTOR`, moves |H| by less than :data:`OFF_RESONANCE_BOUND`;
         :meth:`locked_model` says which model). All False without `locked_steps`, with a peak
         refinement, without particles or with sleeping off (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
@@ -546,10 +554,10 @@ class SweepSettings:
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
             return np.zeros(f.size, dtype=bool)
         alike = moves_alike(parameters, axis)
-        rm, reach_m, lift, slide = _still_bed(parameters, alike)
+        rm, reach_m, lift, slide, carried = _still_bed(parameters, alike)
         if lift <= 0.0:
             return np.zeros(f.size, dtype=bool)
-        from mgsp_core.structure.modal import modal_transmissibility
+        from mgsp_core.structure.modal import added_mass_transmissibility, modal_transmissibility
 
         w2 = (2.0 * np.pi * f) ** 2
         base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
@@ -561,11 +569,8 @@ class SweepSettings:
             sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
             below &= sideways < slide
         if not (alike or jammed(parameters)):  # rolling or loose: off resonance only
-            suspension = np.arange(rm.damping_ratio.size) < 6
-            damped = dataclasses.replace(rm, damping_ratio=np.where(
-                suspension, np.maximum(rm.damping_ratio, ALIKE_DAMPING), rm.damping_ratio))
-            hd = np.abs(modal_transmissibility(damped, f)[k, k, :])
-            below &= np.abs(hd / h[k] - 1.0) < OFF_RESONANCE_BOUND
+            lossy = added_mass_transmissibility(rm, f, -1j * BED_LOSS_FACTOR * carried)
+            below &= np.abs(np.abs(lossy[k, k]) / h[k] - 1.0) < OFF_RESONANCE_BOUND
         return below
 
     def locked_model(self, parameters: dict, axis: str):
@@ -686,7 +691,8 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
                       parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
 
 def _still_bed(parameters: dict, alike: bool):
-    """(reduced model, reach [m], lift-off limit [m/s^2], sideways limit [m/s^2]) of the bed
+    """(reduced model, reach [m], lift-off limit [m/s^2], sideways limit [m/s^2], carried
+    mass (6, 6) [kg, kg m, kg m^2]) of the bed
     that answers a case's locked steps (:meth:`SweepSettings.locked`): the rolling bed's for a
     sideways input on a bed one sphere deep, the locked bed's for any other."""
     if not alike and monolayer(parameters):

@@ -25,7 +25,7 @@ from mgsp_core.structure.linear import (
     frequency_response,
     transmissibility,
 )
-from mgsp_core.structure.modal import modal_transmissibility, reduced_model
+from mgsp_core.structure.modal import added_mass_transmissibility, modal_transmissibility, reduced_model
 
 G = 9.80665
 
@@ -150,6 +150,38 @@ def test_direct_peak_is_one_over_two_zeta(reduced):
     share = float(np.sum(reduced.phi_top[2, suspension] * reduced.participation[suspension, 2]))
     zeta = float(reduced.damping_ratio[0])
     assert peak == pytest.approx(share / (2.0 * zeta), rel=5e-3), f"Z/Z peak {peak}"
+
+
+def test_added_mass_in_the_modes_is_the_rebuilt_model(design, reduced):
+    """A mass added to the top body in the reduced model's own modes: none gives the modal
+    sum; a 0.2 kg point mass 5 cm off the axis moves |H| by 0.2-4 % off resonance, and the
+    modes reproduce the model rebuilt with it to 2e-4 of |H| (the truncated modes' share)."""
+    from mgsp_core.structure.geometry import point_map
+
+    f = np.array([5.0, 10.0, 20.0, 42.0, 55.0, 75.0, 150.0])
+    h0 = modal_transmissibility(reduced, f)
+    np.testing.assert_allclose(added_mass_transmissibility(reduced, f, np.zeros((6, 6))), h0, rtol=1e-12, atol=1e-15)
+    t = point_map(np.array([0.05, 0.02, 0.01]))
+    dm = 0.2 * t.T @ t
+    exact = np.abs(modal_transmissibility(reduced_model(design, dm), f))
+    modes = np.abs(added_mass_transmissibility(reduced, f, dm))
+    for i in range(6):
+        assert np.abs(np.abs(h0[i, i]) / exact[i, i] - 1).max() > 4e-3
+        np.testing.assert_allclose(modes[i, i], exact[i, i], rtol=2e-4, err_msg=f"DOF {i}")
+
+
+def test_a_lossy_added_mass_damps_the_resonance(reduced):
+    """A mass m with a loss factor eta on the payload CM (-j eta m added) adds eta m sum(phi_z^2)
+    to the suspension's 2 zeta: the Z/Z peak falls by 2 zeta / (2 zeta + eta m sum(phi_z^2))."""
+    f = np.linspace(29.5, 31.5, 4001)
+    m, eta = 0.1, 0.2
+    dm = np.diag([m, m, m, 0.0, 0.0, 0.0])
+    lossless = np.abs(modal_transmissibility(reduced, f))[2, 2].max()
+    lossy = np.abs(added_mass_transmissibility(reduced, f, -1j * eta * dm))[2, 2].max()
+    suspension = reduced.frequencies_hz < 40.0
+    two_zeta = 2.0 * float(reduced.damping_ratio[0])
+    added = eta * m * float(np.sum(reduced.phi_top[2, suspension] ** 2))
+    assert lossy / lossless == pytest.approx(two_zeta / (two_zeta + added), rel=2e-3)
 
 
 def test_x_and_y_responses_identical(reduced):

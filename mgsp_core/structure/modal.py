@@ -150,6 +150,25 @@ def modal_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> np.ndarray:
                                                 rm.participation)
 
 
+def added_mass_transmissibility(rm: ReducedModel, f_hz: np.ndarray, added_top_mass: np.ndarray) -> np.ndarray:
+    """The displacement transmissibility (6, 6, n_f), payload CM / base, of the reduced model
+    with a mass matrix `added_top_mass` (6, 6) [kg, kg m, kg m^2] added to its top body about
+    ``rm.ref_m``, in the model's own modes, which it couples: (Omega^2 + 2 j zeta Omega w -
+    w^2 (I + P)) q = w^2 (L + Phi_top^T dM R_top), P = Phi_top^T dM Phi_top. A complex matrix
+    is a mass with a loss; with zero added it is :func:`modal_transmissibility`."""
+    w = 2.0 * math.pi * np.asarray(f_hz, float)
+    dm = np.asarray(added_top_mass)
+    coupling = rm.phi_top.T @ dm @ rm.phi_top
+    load = rm.participation + rm.phi_top.T @ dm @ rm.rigid_top
+    stiff = np.diag(rm.omega_rad_s**2).astype(complex)
+    eye = np.eye(rm.n_modes)
+    out = np.empty((6, 6, w.size), dtype=complex)
+    for i, wi in enumerate(w):
+        a = stiff + np.diag(2j * rm.damping_ratio * rm.omega_rad_s * wi) - wi**2 * (eye + coupling)
+        out[:, :, i] = rm.rigid_top + rm.phi_top @ np.linalg.solve(a, wi**2 * load)
+    return out
+
+
 def leg_transmissibility(rm: ReducedModel, f_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """What the legs endure per unit base displacement, by the same modal sum: the bellows'
     elongations (6, 6, n_f) [m per m or rad] and the bending rotation across each flexural
