@@ -37,7 +37,7 @@ from harness.case_design import (
     rolling_bed_model,
     simulated_cells,
 )
-from harness.stepped import ESTIMATE_LINES
+from harness.stepped import ESTIMATE_LINES, LINE_SEPARATION_CYCLES
 from mgsp_core.config import STANDARD_GRAVITY_M_S2, check_cell_count
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS
 from mgsp_core.validation import (
@@ -96,14 +96,16 @@ MAX_STEP_S = 1e-4
 #: carries it, is given the loss factor BED_LOSS_FACTOR (a complex mass added to the top body,
 #: :func:`mgsp_core.structure.modal.added_mass_transmissibility`), twice the largest that
 #: shaken patches showed below the rule's limits (0.103 for a monolayer at 0.5 g and 20 Hz,
-#: 0.057 for a bed of two layers at 0.2 g; docs/studies/speed-levers.md, twenty-first and
-#: twenty-second sessions): the bed's own dissipation there cannot matter. Until the
+#: below its 0.53 g; a bed of two layers 0.022 at 0.1 g, below its 0.15 g, 0.057 at 0.2 g;
+#: docs/studies/speed-levers.md, twenty-first and twenty-second sessions): the bed's own dissipation there cannot matter. Until the
 #: twenty-third session the suspension's six modes were damped at ALIKE_DAMPING instead, a
 #: loss in the legs, which at 75-300 Hz moves |H| through the legs' path (up to 10 % at 300
-#: Hz) where a loss in the top body hardly does: X at 25 % fill's 75, 150 and 300 Hz lay within
-#: 0.093 % of the rolling bed simulated, and were simulated. Since then (1e-4 m, 1e-4 rad):
-#: X and Y at 25 % fill 5-23, 75, 150, 300 Hz; thetaX 25-27.5, 33, 36 and 75-300 Hz more
-#: (docs/studies/speed-levers.md, twenty-third session)
+#: Hz) where a loss in the top body hardly does: X at 25 % fill's 75, 150 and 300 Hz lay
+#: within 0.093 % of the rolling bed simulated, and were simulated. Since then (1e-4 m, 1e-4
+#: rad) X and Y at 25 % fill take 75, 150 and 300 Hz too, the rotations at 25 % 33-300 Hz, at
+#: 50 and 75 % 36-300 Hz but 100 Hz (thetaZ 42-300 Hz); within 0.36 % of the same steps
+#: simulated but thetaX's 33 Hz at 25 % (+0.55 %, its standard error 1.95 %;
+#: docs/studies/speed-levers.md, twenty-third session)
 OFF_RESONANCE_BOUND = 0.0025
 BED_LOSS_FACTOR = 0.2
 
@@ -490,7 +492,8 @@ class SweepSettings:
             d["locked_loose"] = ["several layers, below sleep_fraction x friction x g", OFF_RESONANCE_BOUND]
             # since the twenty-third session off resonance by a loss in the bed, not in the
             # legs: the rolling and loose beds' cases changed
-            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR]
+            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR,
+                                  "not within the windows' line separation below the modes"]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -546,8 +549,13 @@ class SweepSettings:
         spheres would start to slip), and for a loose bed of several layers from the locked
         bed below the jammed bed's sliding limit (up to which such a bed carried 0.93-0.99 of
         its mass sideways in the simulated steps), both off resonance (where the bed given a
-        loss, :data:`BED_LOSS_FACTOR`, moves |H| by less than :data:`OFF_RESONANCE_BOUND`;
-        :meth:`locked_model` says which model). All False without `locked_steps`, with a peak
+        loss, :data:`BED_LOSS_FACTOR`, moves |H| by less than :data:`OFF_RESONANCE_BOUND`,
+        and not within the windows' line separation, ``LINE_SEPARATION_CYCLES / measure_s``,
+        5 Hz, below the suspension's lowest mode, above its highest for ``direction = "down"``,
+        so that the band starts from rest as far from its modes as the steps allow: started
+        nearer, it rings at modes its windows cannot fit, which the bed hardly damps, for
+        seconds (thetaX at 25 % fill from rest at 28 Hz dwelt 7.7 s, after 25-27.5 Hz 1.9 s,
+        and put the peak 2.8 % lower; :meth:`locked_model` says which model). All False without `locked_steps`, with a peak
         refinement, without particles or with sleeping off (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
@@ -571,6 +579,12 @@ class SweepSettings:
         if not (alike or jammed(parameters)):  # rolling or loose: off resonance only
             lossy = added_mass_transmissibility(rm, f, -1j * BED_LOSS_FACTOR * carried)
             below &= np.abs(np.abs(lossy[k, k]) / h[k] - 1.0) < OFF_RESONANCE_BOUND
+            # and not where the band's steps would start from rest too near its modes
+            modes, lead = rm.frequencies_hz[:6], LINE_SEPARATION_CYCLES / self.measure_s
+            if self.direction == "up":
+                below &= ~((f > modes.min() - lead) & (f <= modes.max()))
+            else:
+                below &= ~((f >= modes.min()) & (f < modes.max() + lead))
         return below
 
     def locked_model(self, parameters: dict, axis: str):

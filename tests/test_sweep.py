@@ -767,9 +767,11 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
     g, rocked too (thetaX off resonance, 5-23 and 36-300 Hz at 1e-4 rad). A bed one sphere
     deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 and 75 Hz at 1e-4 m,
-    not 25-36 Hz, nor 100 Hz, where the 99 Hz modes lift the bed; thetaX 5-27.5 and 36-100
-    Hz, not 28 Hz, which lies below the limits but where a loss in the bed would move |H|)
-    come from its rolling bed below the rolling limit (1.05 g times half); a loose bed of several layers (50 % fill) takes the locked bed's
+    not 25-36 Hz, nor 100 Hz, where the 99 Hz modes lift the bed; thetaX 5-23 and 33-100 Hz,
+    not 25-27.5 Hz, within 5 Hz below the suspension's modes, whose ringing a band started
+    from rest there would leave, above them run downward) come from its rolling bed below the
+    rolling limit (1.05 g times half); thetaX at 50 % fill not 100 Hz, which lies below the
+    sliding limit but where a loss in the bed would move |H|; a loose bed of several layers (50 % fill) takes the locked bed's
     steps below the sliding limit off resonance (X 5-15 Hz); no case without locked_steps,
     with a peak refinement, with sleeping off or without particles takes any."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
@@ -797,8 +799,13 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     assert s.locked(x25, "x", (5.0,), 0.45 * G, "acceleration")[0]
     assert not s.locked(x25, "x", (5.0,), 0.6 * G, "acceleration")[0]
     rx25 = Case("rx", 0.25).parameters(s)
-    np.testing.assert_array_equal(s.locked(rx25, "rx", (5.0, 23.0, 27.5, 28.0, 29.0, 36.0, 42.0, 55.0, 100.0),
-                                           1e-4), [True, True, True, False, False, True, True, True, True])
+    np.testing.assert_array_equal(s.locked(rx25, "rx", (5.0, 23.0, 25.0, 27.5, 29.0, 33.0, 36.0, 55.0, 100.0),
+                                           1e-4), [True, True, False, False, False, True, True, True, True])
+    np.testing.assert_array_equal(dataclasses.replace(s, direction="down").locked(
+        rx25, "rx", (25.0, 27.5, 28.0, 33.0, 36.0), 1e-4), [True, True, False, False, True])
+    rx50 = Case("rx", 0.5).parameters(s)
+    np.testing.assert_array_equal(s.locked(rx50, "rx", (23.0, 25.0, 36.0, 100.0, 150.0), 1e-4),
+                                  [True, False, True, False, True])
     assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
     x50 = Case("x", 0.5).parameters(s)
     np.testing.assert_array_equal(s.locked(x50, "x", (5.0, 15.0, 20.0, 29.0, 100.0), 1e-4),
