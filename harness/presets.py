@@ -97,15 +97,16 @@ MAX_STEP_S = 1e-4
 #: :func:`mgsp_core.structure.modal.added_mass_transmissibility`), twice the largest that
 #: shaken patches showed below the rule's limits (0.103 for a monolayer at 0.5 g and 20 Hz,
 #: below its 0.53 g; a bed of two layers 0.022 at 0.1 g, below its 0.15 g, 0.057 at 0.2 g;
-#: docs/studies/speed-levers.md, twenty-first and twenty-second sessions): the bed's own dissipation there cannot matter. Until the
-#: twenty-third session the suspension's six modes were damped at ALIKE_DAMPING instead, a
-#: loss in the legs, which at 75-300 Hz moves |H| through the legs' path (up to 10 % at 300
-#: Hz) where a loss in the top body hardly does: X at 25 % fill's 75, 150 and 300 Hz lay
-#: within 0.093 % of the rolling bed simulated, and were simulated. Since then (1e-4 m, 1e-4
-#: rad) X and Y at 25 % fill take 75, 150 and 300 Hz too, the rotations at 25 % 33-300 Hz, at
-#: 50 and 75 % 36-300 Hz but 100 Hz (thetaZ 42-300 Hz); within 0.36 % of the same steps
-#: simulated but thetaX's 33 Hz at 25 % (+0.55 %, its standard error 1.95 %;
-#: docs/studies/speed-levers.md, twenty-third session)
+#: docs/studies/speed-levers.md, twenty-first and twenty-second sessions): the bed's own
+#: dissipation there cannot matter. Until the twenty-third session the suspension's six modes
+#: were damped at ALIKE_DAMPING instead, a loss in the legs, which at 75-300 Hz moves |H|
+#: through the legs' path (up to 10 % at 300 Hz) where a loss in the top body hardly does: X at
+#: 25 % fill's 75, 150 and 300 Hz lay within 0.093 % of the rolling bed simulated, and were
+#: simulated. Since then (1e-4 m, 1e-4 rad) X and Y at 25 % fill take 75, 150 and 300 Hz too,
+#: the rotations at 25 % 33-300 Hz, at 50 and 75 % 36-300 Hz but 100 Hz (thetaZ 42-300 Hz);
+#: within 0.37 % of the same steps simulated but the rotations' 33 Hz at 25 % where the
+#: simulated step did not settle in 8 s (+0.51-0.55 %; docs/studies/speed-levers.md,
+#: twenty-third session)
 OFF_RESONANCE_BOUND = 0.0025
 BED_LOSS_FACTOR = 0.2
 
@@ -555,8 +556,9 @@ class SweepSettings:
         so that the band starts from rest as far from its modes as the steps allow: started
         nearer, it rings at modes its windows cannot fit, which the bed hardly damps, for
         seconds (thetaX at 25 % fill from rest at 28 Hz dwelt 7.7 s, after 25-27.5 Hz 1.9 s,
-        and put the peak 2.8 % lower; :meth:`locked_model` says which model). All False without `locked_steps`, with a peak
-        refinement, without particles or with sleeping off (``sleep_fraction`` 0)."""
+        and put the peak 2.8 % lower; :meth:`locked_model` says which model). All False
+        without `locked_steps`, with a peak refinement, without particles or with sleeping off
+        (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
