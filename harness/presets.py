@@ -556,10 +556,9 @@ class SweepSettings:
         so that the band starts from rest as far from its modes as the steps allow: started
         nearer, it rings at modes its windows cannot fit, which the bed hardly damps, for
         seconds (thetaX at 25 % fill from rest at 28 Hz dwelt 7.7 s, after 25-27.5 Hz 1.9 s,
-        and its band so entered read the unsettled peak 2.8 % lower); :meth:`locked_model`
-        says which model. All False
-        without `locked_steps`, with a peak refinement, without particles or with sleeping off
-        (``sleep_fraction`` 0)."""
+        and its band so entered read the unsettled peak 2.8 % lower)); :meth:`locked_model`
+        says which model. All False without `locked_steps`, with a peak refinement, without
+        particles or with sleeping off (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
