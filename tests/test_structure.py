@@ -160,7 +160,8 @@ def test_added_mass_in_the_modes_is_the_rebuilt_model(design, reduced):
 
     f = np.array([5.0, 10.0, 20.0, 42.0, 55.0, 75.0, 150.0])
     h0 = modal_transmissibility(reduced, f)
-    np.testing.assert_allclose(added_mass_transmissibility(reduced, f, np.zeros((6, 6))), h0, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(added_mass_transmissibility(reduced, f, np.zeros((6, 6))), h0,
+                               rtol=1e-12, atol=1e-15)
     t = point_map(np.array([0.05, 0.02, 0.01]))
     dm = 0.2 * t.T @ t
     exact = np.abs(modal_transmissibility(reduced_model(design, dm), f))

@@ -771,9 +771,10 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     not 25-27.5 Hz, within 5 Hz below the suspension's modes, whose ringing a band started
     from rest there would leave, above them run downward) come from its rolling bed below the
     rolling limit (1.05 g times half); thetaX at 50 % fill not 100 Hz, which lies below the
-    sliding limit but where a loss in the bed would move |H|; a loose bed of several layers (50 % fill) takes the locked bed's
-    steps below the sliding limit off resonance (X 5-15 Hz); no case without locked_steps,
-    with a peak refinement, with sleeping off or without particles takes any."""
+    sliding limit but where a loss in the bed would move |H|; a loose bed of several layers
+    (50 % fill) takes the locked bed's steps below the sliding limit off resonance (X 5-15 Hz);
+    no case without locked_steps, with a peak refinement, with sleeping off or without
+    particles takes any."""
     from harness.presets import STANDARD_GRAVITY_M_S2 as G
 
     s = dataclasses.replace(PAPER, fills=(0.93,), inputs=("z",)).validated()
