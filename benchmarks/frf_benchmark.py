@@ -101,7 +101,7 @@ def run_direct(settings, case: Case) -> dict:
     t1 = time.perf_counter()
     rec = measure_stepped(advance, np.zeros(6), settings.run_order(),
                           lambda f: settings.communication_step(parameters, f), settings.amplitude(a),
-                          settings.dwell_rule(), judged)
+                          settings.dwell_rule(modes_hz=settings.driven_modes(parameters, a)), judged)
     t_run = time.perf_counter() - t1
     measured = float(np.sum(np.diff(rec.measure_slices, axis=1)[:, 0] * rec.interval_s))
     h = float(rec.interval_s.min())

@@ -78,6 +78,20 @@ PEAK_BOUND = 0.05
 EXACT_RESOLUTION_HZ = 1e-3
 #: C2 start ramp of a stepped sine and the fewest settle and measure cycles of a step
 STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
+#: a stepped sine's run whose first step lies within the windows' line separation,
+#: ``LINE_SEPARATION_CYCLES / measure_s`` (5 Hz), of a suspension mode that its input drives
+#: (:meth:`SweepSettings.driven_modes`: a modal residue of at least DRIVEN_MODE_SHARE of the
+#: largest in the judged outputs) starts over RAMP_BEATS beats against the nearest such mode
+#: (whole cycles, at most half of ``max_dwell_s``), not STEP_RAMP_CYCLES: a start from rest
+#: that near rings the modes at the structure's damping (1/600: about a second) beside a line
+#: its windows cannot separate, which the bed hardly damps. The simulator from rest at thetaX
+#: at 25 % fill's 28 Hz read its first windows 75 % off after 2 cycles, 0.21 % after 5 beats
+#: (2.86 s; X at 25 %'s 25 Hz: 36 % and 0.30 %). thetaX's whole case at 25 % fill, its band
+#: entered at 28 Hz (its 25-27.5 Hz from the rolling bed), simulated 40.4 s against 42.2 s
+#: from rest at 25 Hz, its peak -0.35 %; thetaZ's from 29 Hz 30.1 s against 54.2 s, +2.1 %;
+#: within the packings' spread (three seeds: 2.7 % and 1.9 %; docs/studies/speed-levers.md,
+#: twenty-third and twenty-fourth sessions)
+RAMP_BEATS, DRIVEN_MODE_SHARE = 5, 0.01
 #: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
 #: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): the base
 #: motion's extrapolation errs as (f h)^3 and, relative to |H|, most where |H| is small; at
@@ -369,14 +383,41 @@ class SweepSettings:
         f = self.run_order() if frequencies is None else frequencies
         return cycles(self.settle_s, f, STEP_MIN_CYCLES), cycles(self.measure_s, f, STEP_MIN_CYCLES)
 
-    def dwell_rule(self, frequencies=None):
+    def dwell_rule(self, frequencies=None, modes_hz=()):
         """The stepped sine's :class:`harness.stepped.DwellRule` of these settings for the steps
-        `frequencies` [Hz] in the order given (default :meth:`run_order`)."""
+        `frequencies` [Hz] in the order given (default :meth:`run_order`), run from rest: the
+        first step ramps up over STEP_RAMP_CYCLES, or over RAMP_BEATS beats against the
+        nearest of `modes_hz` [Hz] (:meth:`driven_modes`) within the windows' line separation
+        (at most half of ``max_dwell_s``; its settle cycles at least the ramp's)."""
         from harness.stepped import DwellRule
 
-        settle, measure = self.step_cycles(frequencies)
-        return DwellRule(settle, measure, float(self.transition_s), STEP_RAMP_CYCLES,
+        f = self.run_order() if frequencies is None else tuple(frequencies)
+        settle, measure = self.step_cycles(f)
+        ramp = STEP_RAMP_CYCLES
+        if len(modes_hz) and len(f):
+            beat = float(np.min(np.abs(np.asarray(modes_hz, dtype=float) - f[0])))
+            if beat < LINE_SEPARATION_CYCLES / self.measure_s:
+                longest = math.floor(0.5 * self.max_dwell_s * f[0])
+                beats = math.ceil(RAMP_BEATS * f[0] / beat) if beat > 0.0 else longest
+                ramp = max(ramp, min(beats, longest))
+                settle = np.array(settle)
+                settle[0] = max(int(settle[0]), ramp)
+        return DwellRule(settle, measure, float(self.transition_s), ramp,
                          tolerance=float(self.settle_tolerance), max_dwell_s=float(self.max_dwell_s))
+
+    def driven_modes(self, parameters: dict, axis: str) -> np.ndarray:
+        """Frequencies [Hz] of the suspension's six modes that input `axis` drives in its judged
+        outputs (:data:`PAPER_OUTPUTS`) in a case with these FMU parameter values: the still
+        bed's (:meth:`locked_model`), or the bare structure's without particles; those whose
+        modal residue (payload CM per base) is at least DRIVEN_MODE_SHARE of the largest."""
+        from mgsp_core.structure.modal import reduced_model
+
+        rm = self.locked_model(parameters, axis)
+        if rm is None:
+            rm = reduced_model(fmu_design(parameters))
+        k, rows = AXES.index(axis), [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
+        residue = np.max(np.abs(rm.phi_top[rows, :6] * rm.participation[:6, k]), axis=0)
+        return rm.frequencies_hz[:6][residue >= DRIVEN_MODE_SHARE * residue.max()]
 
     def refinement(self, output: int, resolution_hz: float | None = None):
         """The :class:`harness.stepped.PeakRefinement` of these settings for output row `output`
@@ -493,8 +534,7 @@ class SweepSettings:
             d["locked_loose"] = ["several layers, below sleep_fraction x friction x g", OFF_RESONANCE_BOUND]
             # since the twenty-third session off resonance by a loss in the bed, not in the
             # legs: the rolling and loose beds' cases changed
-            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR,
-                                  "not within the windows' line separation below the modes"]
+            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -510,6 +550,9 @@ class SweepSettings:
         d["jammed_sleep"] = "sideways below sleep_fraction x friction x g"
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
+            # since the twenty-fourth session a run's first step near a driven mode starts
+            # over RAMP_BEATS beats (dwell_rule): every case so started changed
+            d["start_ramp"] = [RAMP_BEATS, "beats against the nearest driven mode", DRIVEN_MODE_SHARE]
         else:
             d.pop("step_fh")  # a swept sine runs at one step
         return d
@@ -550,15 +593,10 @@ class SweepSettings:
         spheres would start to slip), and for a loose bed of several layers from the locked
         bed below the jammed bed's sliding limit (up to which such a bed carried 0.93-0.99 of
         its mass sideways in the simulated steps), both off resonance (where the bed given a
-        loss, :data:`BED_LOSS_FACTOR`, moves |H| by less than :data:`OFF_RESONANCE_BOUND`,
-        and not within the windows' line separation, ``LINE_SEPARATION_CYCLES / measure_s``,
-        5 Hz, below the suspension's lowest mode, above its highest for ``direction = "down"``,
-        so that the band starts from rest as far from its modes as the steps allow: started
-        nearer, it rings at modes its windows cannot fit, which the bed hardly damps, for
-        seconds (thetaX at 25 % fill from rest at 28 Hz dwelt 7.7 s, after 25-27.5 Hz 1.9 s,
-        and its band so entered read the unsettled peak 2.8 % lower)); :meth:`locked_model`
-        says which model. All False without `locked_steps`, with a peak refinement, without
-        particles or with sleeping off (``sleep_fraction`` 0)."""
+        loss, :data:`BED_LOSS_FACTOR`, moves |H| by less than :data:`OFF_RESONANCE_BOUND`;
+        a band so entered near its modes starts over RAMP_BEATS beats, :meth:`dwell_rule`);
+        :meth:`locked_model` says which model. All False without `locked_steps`, with a peak
+        refinement, without particles or with sleeping off (``sleep_fraction`` 0)."""
         f = np.asarray(frequencies_hz, dtype=float)
         if (not self.locked_steps or self.excitation != "stepped" or self.peak_resolution_hz > 0
                 or parameters.get("fill_fraction", 0.0) <= 0.0):
@@ -581,12 +619,6 @@ class SweepSettings:
         if not (alike or jammed(parameters)):  # rolling or loose: off resonance only
             lossy = added_mass_transmissibility(rm, f, -1j * BED_LOSS_FACTOR * carried)
             below &= np.abs(np.abs(lossy[k, k]) / h[k] - 1.0) < OFF_RESONANCE_BOUND
-            # and not where the band's steps would start from rest too near its modes
-            modes, lead = rm.frequencies_hz[:6], LINE_SEPARATION_CYCLES / self.measure_s
-            if self.direction == "up":
-                below &= ~((f > modes.min() - lead) & (f <= modes.max()))
-            else:
-                below &= ~((f >= modes.min()) & (f < modes.max() + lead))
         return below
 
     def locked_model(self, parameters: dict, axis: str):

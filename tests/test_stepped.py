@@ -332,6 +332,33 @@ def test_longest_dwell_ends_an_unsettled_step():
     assert (rec.windows[too_long] == 4).all(), "only the four-window minimum may exceed the limit"
 
 
+def test_a_start_near_a_mode_ramps_over_beats_and_its_first_window_is_steady():
+    """The presets' rule (SweepSettings.dwell_rule) started from rest 1.5 Hz below a mode of
+    damping 1/600, which rings for about a second: its ramp over RAMP_BEATS beats leaves the
+    first 0.1 s window within 0.5 % of the exact response, where 2 cycles leave it tens of
+    percent off; a step more than the windows' line separation (5 Hz) away, or with no
+    modes given, starts over STEP_RAMP_CYCLES; at the mode itself the ramp is half the
+    longest dwell."""
+    from harness.presets import PAPER, RAMP_BEATS, STEP_RAMP_CYCLES
+
+    system, f0 = sdof_system(1.0 / 600.0), F_N - 1.5
+    paper = PAPER.dwell_rule([f0, 29.0], modes_hz=[F_N, 45.0])
+    assert paper.ramp_cycles == int(np.ceil(RAMP_BEATS * f0 / 1.5)) <= paper.settle_cycles[0]
+    assert paper.settle_cycles[1] == PAPER.dwell_rule([f0, 29.0]).settle_cycles[1]
+    errors = []
+    for ramp in (paper.ramp_cycles, STEP_RAMP_CYCLES):
+        r = DwellRule(np.array([ramp]), paper.measure_cycles[:1], 0.05, ramp)
+        rec = measure_stepped(advancer(system), [0.0], [f0], DT, 1e-4, r, [0])
+        est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
+                               rec.step_frequency, rec.measure_slices, rec.lines_hz)
+        errors.append(abs(est.H[0, 0] / exact_response(system, rec.step_frequency)[0] - 1.0))
+    assert errors[0] < 5e-3 and errors[1] > 0.2, f"first window's error after the ramp and after 2 cycles: {errors}"
+    for far in (PAPER.dwell_rule([20.0], modes_hz=[F_N]), PAPER.dwell_rule([f0])):
+        assert far.ramp_cycles == STEP_RAMP_CYCLES
+    at = PAPER.dwell_rule([F_N], modes_hz=[F_N])
+    assert at.ramp_cycles == int(0.5 * PAPER.max_dwell_s * F_N) == at.settle_cycles[0]
+
+
 def test_same_system_and_rule_give_the_same_record_bitwise():
     a, _ = run(rule(0.01), noise=5e-6)
     b, _ = run(rule(0.01), noise=5e-6)

@@ -9,7 +9,7 @@ import control
 import numpy as np
 import pytest
 
-from harness.case_design import jammed, locked_bed_model
+from harness.case_design import fmu_design, jammed, locked_bed_model
 from harness.cli import main
 from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
@@ -767,10 +767,9 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
     g, rocked too (thetaX off resonance, 5-23 and 36-300 Hz at 1e-4 rad). A bed one sphere
     deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 and 75 Hz at 1e-4 m,
-    not 25-36 Hz, nor 100 Hz, where the 99 Hz modes lift the bed; thetaX 5-23 and 33-100 Hz,
-    not 25-27.5 Hz, within 5 Hz below the suspension's modes, whose ringing a band started
-    from rest there would leave, above them run downward) come from its rolling bed below the
-    rolling limit (1.05 g times half); thetaX at 50 % fill not 100 Hz, which lies below the
+    not 25-36 Hz, nor 100 Hz, where the 99 Hz modes lift the bed; thetaX 5-27.5 and
+    33-100 Hz, not 29 Hz) come from its rolling bed below the rolling limit (1.05 g times
+    half); thetaX at 50 % fill 23, 25, 36 and 150 Hz, not 100 Hz, which lies below the
     sliding limit but where a loss in the bed would move |H|; a loose bed of several layers
     (50 % fill) takes the locked bed's steps below the sliding limit off resonance (X 5-15 Hz);
     no case without locked_steps, with a peak refinement, with sleeping off or without
@@ -801,12 +800,10 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     assert not s.locked(x25, "x", (5.0,), 0.6 * G, "acceleration")[0]
     rx25 = Case("rx", 0.25).parameters(s)
     np.testing.assert_array_equal(s.locked(rx25, "rx", (5.0, 23.0, 25.0, 27.5, 29.0, 33.0, 36.0, 55.0, 100.0),
-                                           1e-4), [True, True, False, False, False, True, True, True, True])
-    np.testing.assert_array_equal(dataclasses.replace(s, direction="down").locked(
-        rx25, "rx", (25.0, 27.5, 28.0, 33.0, 36.0), 1e-4), [True, True, False, False, True])
+                                           1e-4), [True, True, True, True, False, True, True, True, True])
     rx50 = Case("rx", 0.5).parameters(s)
     np.testing.assert_array_equal(s.locked(rx50, "rx", (23.0, 25.0, 36.0, 100.0, 150.0), 1e-4),
-                                  [True, False, True, False, True])
+                                  [True, True, True, False, True])
     assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
     x50 = Case("x", 0.5).parameters(s)
     np.testing.assert_array_equal(s.locked(x50, "x", (5.0, 15.0, 20.0, 29.0, 100.0), 1e-4),
@@ -820,6 +817,33 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
         assert not settings.locked(params, axis, (5.0, 10.0), 1e-4).any()
     with pytest.raises(InputError, match=r"locked_steps = 1: must be true or false"):
         dataclasses.replace(s, locked_steps=1).validated()
+
+
+def test_driven_modes_follow_the_platform_symmetry():
+    """SweepSettings.driven_modes (the start ramp's modes): on the axisymmetric platform Z
+    drives the axial mode alone and thetaZ the twist alone, X the lateral and rocking pairs
+    (and, where the axial mode lies within 0.03 Hz of them, mixed with it) but not the twist,
+    where the bed's mass splits the six (25-93 % fill); without particles,
+    where the isotropic design makes them almost equal and mixes them, some of the bare
+    structure's six."""
+    from mgsp_core.structure.modal import reduced_model
+
+    p = Case("z", 0.0).parameters(PAPER)
+    bare = PAPER.driven_modes(p, "z")
+    assert 1 <= len(bare) <= 6 and np.isin(bare, reduced_model(fmu_design(p)).frequencies_hz[:6]).all()
+    for fill in (0.25, 0.5, 0.93):
+        for axis in ("z", "rz", "x"):  # each input's own still bed (a monolayer rolls sideways)
+            p = Case(axis, fill).parameters(PAPER)
+            rm = PAPER.locked_model(p, axis)
+            modes = rm.frequencies_hz[:6]
+            twist, axial = (modes[np.argmax(np.abs(rm.phi_top[k, :6]))] for k in (5, 2))
+            driven = PAPER.driven_modes(p, axis)
+            if axis == "z":
+                np.testing.assert_array_equal(driven, [axial])
+            elif axis == "rz":
+                np.testing.assert_array_equal(driven, [twist])
+            else:
+                assert len(driven) >= 4 and twist not in driven, (fill, driven, modes)
 
 
 @pytest.mark.fmu
