@@ -83,14 +83,15 @@ STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 #: (:meth:`SweepSettings.driven_modes`: a modal residue of at least DRIVEN_MODE_SHARE of the
 #: largest in the judged outputs) starts over RAMP_BEATS beats against the nearest such mode
 #: (whole cycles, at most half of ``max_dwell_s``), not STEP_RAMP_CYCLES: a start from rest
-#: that near rings the modes at the structure's damping (1/600: about a second) beside a line
-#: its windows cannot separate, which the bed hardly damps. The simulator from rest at thetaX
-#: at 25 % fill's 28 Hz read its first windows 75 % off after 2 cycles, 0.21 % after 5 beats
-#: (2.86 s; X at 25 %'s 25 Hz: 36 % and 0.30 %). thetaX's whole case at 25 % fill, its band
-#: entered at 28 Hz (its 25-27.5 Hz from the rolling bed), simulated 40.4 s against 42.2 s
-#: from rest at 25 Hz, its peak -0.35 %; thetaZ's from 29 Hz 30.1 s against 54.2 s, +2.1 %;
-#: within the packings' spread (three seeds: 2.7 % and 1.9 %; docs/studies/speed-levers.md,
-#: twenty-third and twenty-fourth sessions)
+#: that near rings the modes at the structure's damping (1/600: 0.31 /s at 30 Hz, 3 s)
+#: beside a line its windows cannot separate. The simulator from rest at thetaX at 25 %
+#: fill's 28 Hz read its first windows 75 % off after 2 cycles, 0.21 % after 5 beats
+#: (2.86 s). Whole cases, seed 0, against the same without the ramp: thetaX at 25 % fill 40.4 s
+#: simulated against 42.2 s, thetaZ 30.1 against 54.2 s, thetaX at 93 % 74.5 against 82.1 s
+#: (its 25 Hz settled, within 0.04 % of the locked bed, where it had not in 8 s), thetaX and
+#: thetaZ at 50 %, whose loose beds damp the ringing, 1.4 and 1.2 s more; every peak within
+#: 2.1 %, the size of the packings' spread over three seeds (2.7 % and 1.9 % at 25 %; docs/
+#: studies/speed-levers.md, twenty-third and twenty-fourth sessions)
 RAMP_BEATS, DRIVEN_MODE_SHARE = 5, 0.01
 #: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
 #: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): the base

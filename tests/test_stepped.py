@@ -334,8 +334,8 @@ def test_longest_dwell_ends_an_unsettled_step():
 
 def test_a_start_near_a_mode_ramps_over_beats_and_its_first_window_is_steady():
     """The presets' rule (SweepSettings.dwell_rule) started from rest 1.5 Hz below a mode of
-    damping 1/600, which rings for about a second: its ramp over RAMP_BEATS beats leaves the
-    first 0.1 s window within 0.5 % of the exact response, where 2 cycles leave it tens of
+    damping 1/600, which rings for seconds: its ramp over RAMP_BEATS beats leaves the first
+    0.1 s window within 0.5 % of the exact response, where 2 cycles leave it tens of
     percent off; a step more than the windows' line separation (5 Hz) away, or with no
     modes given, starts over STEP_RAMP_CYCLES; at the mode itself the ramp is half the
     longest dwell."""
