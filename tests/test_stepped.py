@@ -352,7 +352,7 @@ def test_a_start_near_a_mode_ramps_over_beats_and_its_first_window_is_steady():
         est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
                                rec.step_frequency, rec.measure_slices, rec.lines_hz)
         errors.append(abs(est.H[0, 0] / exact_response(system, rec.step_frequency)[0] - 1.0))
-    assert errors[0] < 5e-3 and errors[1] > 0.2, f"first window's error after the ramp and after 2 cycles: {errors}"
+    assert errors[0] < 5e-3 and errors[1] > 0.2, f"first window's error, ramped and after 2 cycles: {errors}"
     for far in (PAPER.dwell_rule([20.0], modes_hz=[F_N]), PAPER.dwell_rule([f0])):
         assert far.ramp_cycles == STEP_RAMP_CYCLES
     at = PAPER.dwell_rule([F_N], modes_hz=[F_N])

@@ -823,9 +823,8 @@ def test_driven_modes_follow_the_platform_symmetry():
     """SweepSettings.driven_modes (the start ramp's modes): on the axisymmetric platform Z
     drives the axial mode alone and thetaZ the twist alone, X the lateral and rocking pairs
     (and, where the axial mode lies within 0.03 Hz of them, mixed with it) but not the twist,
-    where the bed's mass splits the six (25-93 % fill); without particles,
-    where the isotropic design makes them almost equal and mixes them, some of the bare
-    structure's six."""
+    where the bed's mass splits the six (25-93 % fill); without particles, where the isotropic
+    design makes them almost equal and mixes them, some of the bare structure's six."""
     from mgsp_core.structure.modal import reduced_model
 
     p = Case("z", 0.0).parameters(PAPER)
