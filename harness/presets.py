@@ -87,10 +87,10 @@ STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 #: beside a line its windows cannot separate. The simulator from rest at thetaX at 25 %
 #: fill's 28 Hz read its first windows 75 % off after 2 cycles, 0.21 % after 5 beats
 #: (2.86 s). Whole cases, seed 0, against the same without the ramp: thetaX at 25 % fill 40.4 s
-#: simulated against 42.2 s, thetaZ 30.1 against 54.2 s, thetaX at 93 % 74.5 against 82.1 s
+#: simulated against 42.2 s, thetaZ 30.1 against 33.6 s, thetaX at 93 % 74.5 against 82.1 s
 #: (its 25 Hz settled, within 0.04 % of the locked bed, where it had not in 8 s), thetaX and
 #: thetaZ at 50 %, whose loose beds damp the ringing, 1.4 and 1.2 s more; every peak within
-#: 2.1 %, the size of the packings' spread over three seeds (2.7 % and 1.9 % at 25 %; docs/
+#: 1.1 %, inside the packings' spread over three seeds (2.7 % and 2.2 % at 25 %; docs/
 #: studies/speed-levers.md, twenty-third and twenty-fourth sessions)
 RAMP_BEATS, DRIVEN_MODE_SHARE = 5, 0.01
 #: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
