@@ -401,8 +401,7 @@ class SweepSettings:
                 longest = math.floor(0.5 * self.max_dwell_s * f[0])
                 beats = math.ceil(RAMP_BEATS * f[0] / beat) if beat > 0.0 else longest
                 ramp = max(ramp, min(beats, longest))
-                settle = np.array(settle)
-                settle[0] = max(int(settle[0]), ramp)
+                settle[0] = max(int(settle[0]), ramp)  # step_cycles' arrays are the rule's own
         return DwellRule(settle, measure, float(self.transition_s), ramp,
                          tolerance=float(self.settle_tolerance), max_dwell_s=float(self.max_dwell_s))
 
