@@ -91,7 +91,9 @@ STEP_RAMP_CYCLES, STEP_MIN_CYCLES = 2, 3
 #: (its 25 Hz settled, within 0.04 % of the locked bed, where it had not in 8 s), thetaX and
 #: thetaZ at 50 %, whose loose beds damp the ringing, 1.4 and 1.2 s more; every peak within
 #: 1.1 %, inside the packings' spread over three seeds (2.7 % and 2.2 % at 25 %; docs/
-#: studies/speed-levers.md, twenty-third and twenty-fourth sessions)
+#: studies/speed-levers.md, twenty-third and twenty-fourth sessions). Not where a vertical
+#: input wakes the bed at the first step (:meth:`SweepSettings.ringing_modes`, twenty-fifth
+#: session)
 RAMP_BEATS, DRIVEN_MODE_SHARE = 5, 0.01
 #: default f h of a stepped sine's step at f where `output_interval_s` is shorter than it
 #: needs (`SweepSettings.step_fh`, :meth:`SweepSettings.communication_step`): the base
@@ -388,7 +390,7 @@ class SweepSettings:
         """The stepped sine's :class:`harness.stepped.DwellRule` of these settings for the steps
         `frequencies` [Hz] in the order given (default :meth:`run_order`), run from rest: the
         first step ramps up over STEP_RAMP_CYCLES, or over RAMP_BEATS beats against the
-        nearest of `modes_hz` [Hz] (:meth:`driven_modes`) within the windows' line separation
+        nearest of `modes_hz` [Hz] (:meth:`ringing_modes`) within the windows' line separation
         (at most half of ``max_dwell_s``; its settle cycles at least the ramp's)."""
         from harness.stepped import DwellRule
 
@@ -418,6 +420,25 @@ class SweepSettings:
         k, rows = AXES.index(axis), [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
         residue = np.max(np.abs(rm.phi_top[rows, :6] * rm.participation[:6, k]), axis=0)
         return rm.frequencies_hz[:6][residue >= DRIVEN_MODE_SHARE * residue.max()]
+
+    def ringing_modes(self, parameters: dict, axis: str, frequency: float, amplitude: float,
+                      amplitude_kind: str = "displacement") -> np.ndarray:
+        """The driven modes (:meth:`driven_modes`) [Hz] that a run of a case with these FMU
+        parameter values on input `axis` started from rest at `frequency` [Hz] would leave
+        ringing at the structure's damping, at this base amplitude (as :meth:`locked` takes
+        it): none where the input moves the cells alike and vertically
+        (:func:`~harness.case_design.moves_alike`) and the still bed's steady vertical
+        acceleration at the cells there reaches the limit where they wake (the lift-off limit
+        of :meth:`locked`, ``particles.sleep_fraction`` of g): the woken beds' impacts
+        damp the axial mode many times the structure's 1/600 (Z/Z peaks of 7.5-20 at 25-93 %
+        fill), and the knock's ringing dies within the step's least dwell (docs/studies/
+        speed-levers.md, twenty-fifth session); else the driven modes."""
+        modes = self.driven_modes(parameters, axis)
+        if parameters.get("fill_fraction", 0.0) <= 0.0 or not moves_alike(parameters, axis):
+            return modes
+        rm, reach_m, lift, _, _ = _still_bed(parameters, True)
+        vertical = _wall_accelerations(rm, reach_m, axis, [frequency], amplitude, amplitude_kind)[0]
+        return modes[:0] if 0.0 < lift <= vertical[0] else modes
 
     def refinement(self, output: int, resolution_hz: float | None = None):
         """The :class:`harness.stepped.PeakRefinement` of these settings for output row `output`
@@ -551,8 +572,10 @@ class SweepSettings:
         if d["excitation"] == "stepped":
             d["max_step_s"] = MAX_STEP_S  # and per step (communication_step(frequency=...))
             # since the twenty-fourth session a run's first step near a driven mode starts
-            # over RAMP_BEATS beats (dwell_rule): every case so started changed
-            d["start_ramp"] = [RAMP_BEATS, "beats against the nearest driven mode", DRIVEN_MODE_SHARE]
+            # over RAMP_BEATS beats (dwell_rule): every case so started changed; since the
+            # twenty-fifth not where a vertical input wakes the bed there (ringing_modes)
+            d["start_ramp"] = [RAMP_BEATS, "beats against the nearest driven mode", DRIVEN_MODE_SHARE,
+                               "none where a vertical input wakes the bed"]
         else:
             d.pop("step_fh")  # a swept sine runs at one step
         return d
@@ -605,18 +628,14 @@ class SweepSettings:
         rm, reach_m, lift, slide, carried = _still_bed(parameters, alike)
         if lift <= 0.0:
             return np.zeros(f.size, dtype=bool)
-        from mgsp_core.structure.modal import added_mass_transmissibility, modal_transmissibility
-
-        w2 = (2.0 * np.pi * f) ** 2
-        base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
-        k = AXES.index(axis)
-        h = np.abs(modal_transmissibility(rm, f)[:, k, :])
-        vertical = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
+        vertical, sideways, h = _wall_accelerations(rm, reach_m, axis, f, amplitude, amplitude_kind)
         below = vertical < lift
         if not alike:
-            sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
             below &= sideways < slide
         if not (alike or jammed(parameters)):  # rolling or loose: off resonance only
+            from mgsp_core.structure.modal import added_mass_transmissibility
+
+            k = AXES.index(axis)
             lossy = added_mass_transmissibility(rm, f, -1j * BED_LOSS_FACTOR * carried)
             below &= np.abs(np.abs(lossy[k, k]) / h[k] - 1.0) < OFF_RESONANCE_BOUND
         return below
@@ -737,6 +756,25 @@ QUICK = SweepSettings(preset="quick", f_start=10.0, f_end=60.0, sweep_duration_s
                       amplitude_rad=PRESET_AMPLITUDE_RAD,
                       estimator="tfestimate",
                       parameters={"representative_cells": 7, "particle_youngs_modulus": 6e7})
+
+
+def _wall_accelerations(rm, reach_m: float, axis: str, frequencies_hz, amplitude: float,
+                        amplitude_kind: str = "displacement") -> tuple:
+    """(vertical, sideways, |H|) of model `rm` driven on `axis` at `amplitude` (as
+    :meth:`SweepSettings.locked` takes it) at `frequencies_hz` (n_f,) [Hz]: the steady vertical
+    acceleration at the cells, bounded by the payload's vertical plus its tilt times `reach_m`
+    [m], and the sideways one, its horizontal plus its twist times `reach_m`, both (n_f,)
+    [m/s^2]; and the payload's |H| per base (6, n_f)."""
+    from mgsp_core.structure.modal import modal_transmissibility
+
+    f = np.asarray(frequencies_hz, dtype=float)
+    w2 = (2.0 * np.pi * f) ** 2
+    base = amplitude / w2 if amplitude_kind == "acceleration" else np.full(f.size, float(amplitude))
+    h = np.abs(modal_transmissibility(rm, f)[:, AXES.index(axis), :])
+    vertical = w2 * base * (h[2] + reach_m * np.hypot(h[3], h[4]))
+    sideways = w2 * base * (np.hypot(h[0], h[1]) + reach_m * h[5])
+    return vertical, sideways, h
+
 
 def _still_bed(parameters: dict, alike: bool):
     """(reduced model, reach [m], lift-off limit [m/s^2], sideways limit [m/s^2], carried

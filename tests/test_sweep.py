@@ -845,6 +845,30 @@ def test_driven_modes_follow_the_platform_symmetry():
                 assert len(driven) >= 4 and twist not in driven, (fill, driven, modes)
 
 
+def test_ringing_modes_drop_where_a_vertical_input_wakes_the_bed():
+    """SweepSettings.ringing_modes (the start ramp's modes): a Z input's start rings the axial
+    mode exactly where its still bed sleeps, the steps its locked bed would answer
+    (SweepSettings.locked: the cells below the lift-off limit), at 25 and 93 % fill, 23 and
+    29 Hz, from 1e-6 to 1e-4 m; the paper level wakes the bed at both (none ring), 1e-6 m
+    does not. Sideways and rotation inputs, and zero fill, ring every driven mode."""
+    woken = []
+    for fill in (0.25, 0.93):
+        p = Case("z", fill).parameters(PAPER)
+        driven = PAPER.driven_modes(p, "z")
+        for f in (23.0, 29.0):
+            for a in (1e-6, 1e-5, 1e-4):
+                ringing = PAPER.ringing_modes(p, "z", f, a)
+                asleep = PAPER.locked(p, "z", [f], a)[0]
+                np.testing.assert_array_equal(ringing, driven if asleep else driven[:0])
+                woken.append((a, bool(asleep)))
+    assert all(asleep == (a == 1e-6) for a, asleep in woken if a != 1e-5), woken
+    for axis in ("x", "rx", "rz"):
+        p = Case(axis, 0.93).parameters(PAPER)
+        np.testing.assert_array_equal(PAPER.ringing_modes(p, axis, 29.0, 1e-4), PAPER.driven_modes(p, axis))
+    p = Case("z", 0.0).parameters(PAPER)
+    np.testing.assert_array_equal(PAPER.ringing_modes(p, "z", 29.0, 1e-4), PAPER.driven_modes(p, "z"))
+
+
 @pytest.mark.fmu
 def test_locked_steps_come_from_the_locked_bed_and_the_rest_is_simulated(tmp_path, cache):
     """A Z case at 25 % fill, 3e-4 m: 10 and 15 Hz keep the locked bed's cells below half a g
