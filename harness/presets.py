@@ -386,12 +386,13 @@ class SweepSettings:
         f = self.run_order() if frequencies is None else frequencies
         return cycles(self.settle_s, f, STEP_MIN_CYCLES), cycles(self.measure_s, f, STEP_MIN_CYCLES)
 
-    def dwell_rule(self, frequencies=None, modes_hz=()):
+    def dwell_rule(self, frequencies=None, *, modes_hz):
         """The stepped sine's :class:`harness.stepped.DwellRule` of these settings for the steps
         `frequencies` [Hz] in the order given (default :meth:`run_order`), run from rest: the
         first step ramps up over STEP_RAMP_CYCLES, or over RAMP_BEATS beats against the
-        nearest of `modes_hz` [Hz] (:meth:`ringing_modes`) within the windows' line separation
-        (at most half of ``max_dwell_s``; its settle cycles at least the ramp's)."""
+        nearest of `modes_hz` [Hz] (:meth:`ringing_modes`; given, empty for none) within the
+        windows' line separation (at most half of ``max_dwell_s``; its settle cycles at least
+        the ramp's)."""
         from harness.stepped import DwellRule
 
         f = self.run_order() if frequencies is None else tuple(frequencies)

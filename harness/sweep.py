@@ -378,7 +378,7 @@ def _with_locked_steps(m: _Measured, exact: _Measured, locked: np.ndarray) -> _M
 
 
 def _simulate_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
-    """The stepped sine of `s.dwell_rule()` through the FMU, the master stepping it
+    """The stepped sine of `s.dwell_rule` through the FMU, the master stepping it
     (:meth:`harness.master.FmuMaster.stepper`), from rest over a ramp against the modes its
     start would leave ringing (:meth:`SweepSettings.ringing_modes`); the input's three
     payload axes judge when a step is steady."""

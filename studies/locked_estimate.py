@@ -48,7 +48,7 @@ def main() -> None:
 
     amplitude, kind = s.base_amplitude(a.input, case.level, design.top_platform.radius_m)
     rec = measure_stepped(advance, np.zeros(6), s.run_order(), lambda f: s.communication_step(parameters, f),
-                          amplitude, s.dwell_rule(), [AXES.index(o) for o in PAPER_OUTPUTS[a.input]],
+                          amplitude, s.dwell_rule(modes_hz=()), [AXES.index(o) for o in PAPER_OUTPUTS[a.input]],
                           amplitude_kind=kind)
     ex = rec.excitation
     est = stepped_sine_frf(ex.time, ex.displacement, np.vstack(rec.outputs), rec.step_frequency,

@@ -38,7 +38,7 @@ def run(fill: float, steps: tuple, cells: int):
                             parameters={"representative_cells": cells}).validated()
     h = s.output_interval_s
     sim = CoupledSimulator(fmu_design(Case("z", fill).parameters(s)))
-    return s, measure_stepped(lambda u, _h: sim.drive_axis(h, 2, u), np.zeros(6), s.run_order(), h, s.amplitude("z"), s.dwell_rule(), [0, 1, 2])
+    return s, measure_stepped(lambda u, _h: sim.drive_axis(h, 2, u), np.zeros(6), s.run_order(), h, s.amplitude("z"), s.dwell_rule(modes_hz=()), [0, 1, 2])
 
 
 def line_phasor(t, x, freqs):

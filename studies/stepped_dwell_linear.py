@@ -66,7 +66,7 @@ def main():
             design, structure=dataclasses.replace(design.structure, damping_ratio=zeta)))
         exact = transmissibility(rm, steps)[2, 2]
         for name, s in rules.items():
-            rec = measure_stepped(z_advance(rm, h), [0.0], steps, h, PAPER.amplitude_m, s.dwell_rule(), [0])
+            rec = measure_stepped(z_advance(rm, h), [0.0], steps, h, PAPER.amplitude_m, s.dwell_rule(modes_hz=()), [0])
             est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
                                    steps, rec.measure_slices, rec.lines_hz)
             measured = est.H[0] * np.exp(2j * np.pi * steps * h)  # undo the one-sample lag

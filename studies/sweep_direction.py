@@ -46,7 +46,7 @@ def path(args, frequencies):
     col = AXES.index(axis)
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[axis]]
     f = np.asarray(frequencies, dtype=float)
-    rule = s.dwell_rule(f)
+    rule = s.dwell_rule(f, modes_hz=())
     sim = CoupledSimulator(fmu_design(Case(axis, fill).parameters(s)))
     rec = measure_stepped(lambda u, h: sim.drive_axis(h, col, u), np.zeros(6), f,
                           lambda g: s.communication_step(parameters, g), s.amplitude(axis), rule, judged)

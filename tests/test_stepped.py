@@ -344,7 +344,7 @@ def test_a_start_near_a_mode_ramps_over_beats_and_its_first_window_is_steady():
     system, f0 = sdof_system(1.0 / 600.0), F_N - 1.5
     paper = PAPER.dwell_rule([f0, 29.0], modes_hz=[F_N, 45.0])
     assert paper.ramp_cycles == int(np.ceil(RAMP_BEATS * f0 / 1.5)) <= paper.settle_cycles[0]
-    assert paper.settle_cycles[1] == PAPER.dwell_rule([f0, 29.0]).settle_cycles[1]
+    assert paper.settle_cycles[1] == PAPER.dwell_rule([f0, 29.0], modes_hz=()).settle_cycles[1]
     errors = []
     for ramp in (paper.ramp_cycles, STEP_RAMP_CYCLES):
         r = DwellRule(np.array([ramp]), paper.measure_cycles[:1], 0.05, ramp)
@@ -353,7 +353,7 @@ def test_a_start_near_a_mode_ramps_over_beats_and_its_first_window_is_steady():
                                rec.step_frequency, rec.measure_slices, rec.lines_hz)
         errors.append(abs(est.H[0, 0] / exact_response(system, rec.step_frequency)[0] - 1.0))
     assert errors[0] < 5e-3 and errors[1] > 0.2, f"first window's error, ramped and after 2 cycles: {errors}"
-    for far in (PAPER.dwell_rule([20.0], modes_hz=[F_N]), PAPER.dwell_rule([f0])):
+    for far in (PAPER.dwell_rule([20.0], modes_hz=[F_N]), PAPER.dwell_rule([f0], modes_hz=())):
         assert far.ramp_cycles == STEP_RAMP_CYCLES
     at = PAPER.dwell_rule([F_N], modes_hz=[F_N])
     assert at.ramp_cycles == int(0.5 * PAPER.max_dwell_s * F_N) == at.settle_cycles[0]
