@@ -123,8 +123,14 @@ MAX_STEP_S = 1e-4
 #: the rotations at 25 % 33-300 Hz, at 50 and 75 % 36-300 Hz but 100 Hz (thetaZ 42-300 Hz);
 #: within 0.37 % of the same steps simulated but the rotations' 33 Hz at 25 % where the
 #: simulated step did not settle in 8 s (+0.51-0.55 %; docs/studies/speed-levers.md,
-#: twenty-third session)
-OFF_RESONANCE_BOUND = 0.0025
+#: twenty-third session). Since the twenty-fifth session the bound is 1 %, half the paper
+#: preset's settle tolerance (so a locked step's loss is held at half what a settled simulated
+#: step's estimate may err), not 0.25 %: at 1e-4 rad it adds thetaX and thetaY at 25 % fill's
+#: 28 Hz, at 50 % 25.5 and 100 Hz, at 75 % 23 Hz, thetaZ at 50 % 100 Hz, at 75 % 36 and
+#: 100 Hz (the 100 Hz step, beside the 99.1-99.4 Hz modes, dwelt 5.0-5.2 s simulated), each
+#: within 0.61 % of the same step simulated (docs/studies/speed-levers.md, twenty-fifth
+#: session)
+OFF_RESONANCE_BOUND = 0.01
 BED_LOSS_FACTOR = 0.2
 
 
@@ -556,7 +562,9 @@ class SweepSettings:
             d["locked_loose"] = ["several layers, below sleep_fraction x friction x g", OFF_RESONANCE_BOUND]
             # since the twenty-third session off resonance by a loss in the bed, not in the
             # legs: the rolling and loose beds' cases changed
-            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR]
+            # and since the twenty-fifth within 1 %, not 0.25 %: the rolling and loose beds'
+            # rotation cases changed
+            d["off_resonance"] = ["bed's carried mass with a loss factor", BED_LOSS_FACTOR, OFF_RESONANCE_BOUND]
         if d["alike_cells"] == 0:  # the key of the settings before the field existed
             d.pop("alike_cells")
         else:
@@ -814,7 +822,8 @@ def _still_bed(parameters: dict, alike: bool):
 #: 25 % fill the sideways inputs' steps off resonance below the rolling limit from the rolling
 #: bed (twenty-first session), at 50 and 75 % those below the sliding limit from the locked bed
 #: (X and Y 5-15 Hz, the rotations 7-8 steps; within 0.58 % of the same steps simulated,
-#: twenty-second session).
+#: twenty-second session; the rotations 12-15 steps since the twenty-fifth session's 1 %
+#: off-resonance bound, :data:`OFF_RESONANCE_BOUND`).
 #: The convergence study of this preset is in docs/studies/convergence-paper-preset.md (run
 #: at 6e7 Pa). A swept sine's H1 is not converged at affordable sweep rates for the particle
 #: damper (its peaks fall as the sweep slows). The communication step is STEP_FH / f per step,

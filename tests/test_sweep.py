@@ -9,6 +9,7 @@ import control
 import numpy as np
 import pytest
 
+from harness import presets
 from harness.case_design import fmu_design, jammed, locked_bed_model
 from harness.cli import main
 from harness.excitation import linear_sweep
@@ -767,10 +768,11 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     while the cells also stay below the sliding limit, half the friction coefficient (0.3) of
     g, rocked too (thetaX off resonance, 5-23 and 36-300 Hz at 1e-4 rad). A bed one sphere
     deep (25 % fill) rolls: a sideways input's steps off resonance (X 5-23 and 75 Hz at 1e-4 m,
-    not 25-36 Hz, nor 100 Hz, where the 99 Hz modes lift the bed; thetaX 5-27.5 and
+    not 25-36 Hz, nor 100 Hz, where the 99 Hz modes lift the bed; thetaX 5-28 and
     33-100 Hz, not 29 Hz) come from its rolling bed below the rolling limit (1.05 g times
-    half); thetaX at 50 % fill 23, 25, 36 and 150 Hz, not 100 Hz, which lies below the
-    sliding limit but where a loss in the bed would move |H|; a loose bed of several layers
+    half); thetaX at 50 % fill 23-25.5, 36, 100 and 150 Hz, at 75 % 23 Hz but not 100 Hz,
+    which lies below the sliding limit but where a loss in the bed would move |H| by more
+    than OFF_RESONANCE_BOUND (1 %; taken at 2 %); a loose bed of several layers
     (50 % fill) takes the locked bed's steps below the sliding limit off resonance (X 5-15 Hz);
     no case without locked_steps, with a peak refinement, with sleeping off or without
     particles takes any."""
@@ -802,8 +804,13 @@ def test_locked_steps_are_the_steps_below_the_sleep_limits():
     np.testing.assert_array_equal(s.locked(rx25, "rx", (5.0, 23.0, 25.0, 27.5, 29.0, 33.0, 36.0, 55.0, 100.0),
                                            1e-4), [True, True, True, True, False, True, True, True, True])
     rx50 = Case("rx", 0.5).parameters(s)
-    np.testing.assert_array_equal(s.locked(rx50, "rx", (23.0, 25.0, 36.0, 100.0, 150.0), 1e-4),
-                                  [True, True, True, False, True])
+    np.testing.assert_array_equal(s.locked(rx50, "rx", (23.0, 25.0, 25.5, 36.0, 100.0, 150.0), 1e-4),
+                                  [True, True, True, True, True, True])
+    rx75 = Case("rx", 0.75).parameters(s)
+    np.testing.assert_array_equal(s.locked(rx75, "rx", (23.0, 100.0), 1e-4), [True, False])
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(presets, "OFF_RESONANCE_BOUND", 0.02)
+        assert s.locked(rx75, "rx", (100.0,), 1e-4)[0]
     assert s.locked_model(x25, "x") is not s.locked_model(x, "x")
     x50 = Case("x", 0.5).parameters(s)
     np.testing.assert_array_equal(s.locked(x50, "x", (5.0, 15.0, 20.0, 29.0, 100.0), 1e-4),
