@@ -391,9 +391,10 @@ def _simulate_stepped(case: Case, s: SweepSettings, master, progress=None) -> _M
     advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, parameters)
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     amplitude, kind = _base_amplitude(case, s)
-    modes = s.ringing_modes(parameters, a, s.run_order()[0], amplitude, kind)
-    steps = measure_stepped(advance, y0, s.run_order(), lambda f: s.communication_step(parameters, f),
-                            amplitude, s.dwell_rule(modes_hz=modes), judged,
+    order = s.run_order()
+    modes = s.ringing_modes(parameters, a, order[0], amplitude, kind)
+    steps = measure_stepped(advance, y0, order, lambda f: s.communication_step(parameters, f),
+                            amplitude, s.dwell_rule(order, modes_hz=modes), judged,
                             amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation
