@@ -2,6 +2,7 @@
 
     python benchmarks/dem_throughput.py [--steps 20000] [--repeats 5] [--cells 64] [--per-cell 60]
                                         [--amplitude 1e-3] [--no-liggghts]
+    python benchmarks/dem_throughput.py --beds [--steps 100000] [--repeats 3]
 
 Scenario (both codes identical): 64 hexagonal cells of the default honeycomb (9.525 mm
 across flats, 0.0508 mm foil, 10 mm core), 60 steel spheres of 2 mm in each (3840; the beds
@@ -18,6 +19,14 @@ and spread over repeats, compilation excluded; LIGGGHTS: its loop time), the dis
 power over the second half of both, the contacts per particle at the end of ours, and our
 throughput at 16, 32 and 64 cells.
 Nothing LIGGGHTS writes is kept (a temporary directory).
+
+``--beds`` runs, instead, the beds a paper-preset case steps (:data:`BEDS`: 14 cells of 15 spheres,
+the 25 % fill's monolayer, and of 77, the 93 % fill's dense bed, each shaken at 0.2 mm (0.7 g)
+and 1 mm (3.6 g)), each against LIGGGHTS in the same run, and prints one table row per bed
+(ours on the process's threads and on one), over 100,000 steps (0.1 s) unless ``--steps`` says
+otherwise: over 20,000 a flying bed's dissipation in the second half depends on when its few
+impacts fall (14 x 15 at 3.6 g: ours 3.0e-8 W, LIGGGHTS 9.7e-7 W; over 200,000 steps 0.0710 W
+both).
 """
 
 from __future__ import annotations
@@ -201,16 +210,55 @@ def run_liggghts(bed, design, steps, exe, amp):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+#: (cells, spheres per cell, amplitude [m] at 30 Hz) of ``--beds``
+BEDS = ((14, 15, 2e-4), (14, 15, 1e-3), (14, 77, 2e-4), (14, 77, 1e-3))
+
+
+def beds_table(design, steps, repeats, exe) -> int:
+    """The ``--beds`` table: ours (threads, one thread) and LIGGGHTS on each of :data:`BEDS`."""
+    import numba
+
+    g = design.structure.gravity_m_s2
+    print("| bed | g | contacts/particle | ours [particle-steps/s] | ours, 1 thread | LIGGGHTS | ratio | "
+          "ratio, 1 thread | power ours/LIGGGHTS |\n|---|---|---|---|---|---|---|---|---|")
+    nthreads = numba.get_num_threads()
+    for cells, per_cell, amp in BEDS:
+        bed, rates, powers, contacts = run_ours(design, cells, per_cell, steps, repeats, amp)
+        numba.set_num_threads(1)
+        _, r1, _, _ = run_ours(design, cells, per_cell, steps, repeats, amp)
+        numba.set_num_threads(nthreads)
+        lg = run_liggghts(bed, design, steps, exe, amp)
+        if lg is None:
+            print("LIGGGHTS: failed")
+            return 1
+        ours, one = float(np.median(rates)), float(np.median(r1))
+        print(f"| {cells} x {per_cell} | {amp * (2 * math.pi * FREQ) ** 2 / g:.2f} | {contacts:.2f} | "
+              f"{ours:.3g} ({rates.min():.3g}-{rates.max():.3g}) | {one:.3g} ({r1.min():.3g}-{r1.max():.3g}) | "
+              f"{lg['rate']:.3g} | {ours / lg['rate']:.2f} | {one / lg['rate']:.2f} | "
+              f"{float(np.median(powers)) / lg['power']:.3f} |")
+    print(f"{steps} steps of {bed.dt:g} s, {repeats} repeats; {nthreads} threads; machine load average "
+          f"{__import__('os').getloadavg()[0]:.2f} on {__import__('os').cpu_count()} cores")
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--steps", type=int, default=None, help="DEM steps (default 20000; with --beds 100000)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--cells", type=int, default=64, help="number of cells")
     ap.add_argument("--per-cell", type=int, default=60, help="spheres per cell")
     ap.add_argument("--amplitude", type=float, default=1e-3, help="shaking amplitude [m] (at 30 Hz)")
     ap.add_argument("--no-liggghts", action="store_true")
+    ap.add_argument("--beds", action="store_true", help="the beds of a paper-preset case against LIGGGHTS")
     a = ap.parse_args(argv)
     design = scenario_design()
+    a.steps = a.steps or (100000 if a.beds else 20000)
+    if a.beds:
+        exe = shutil.which("liggghts")
+        if exe is None or a.no_liggghts:
+            print("--beds needs liggghts on PATH (the Debian package liggghts)")
+            return 1
+        return beds_table(design, a.steps, a.repeats, exe)
     bed, rates, powers, contacts = run_ours(design, a.cells, a.per_cell, a.steps, a.repeats, a.amplitude)
     print(f"ours: {bed.n_particles} particles in {bed.n_cells} cells, shaken at {a.amplitude:g} m / {FREQ:g} Hz "
           f"({a.amplitude * (2 * math.pi * FREQ) ** 2 / design.structure.gravity_m_s2:.2f} g), dt = {bed.dt:g} s, "
