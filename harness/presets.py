@@ -67,9 +67,18 @@ EXCITATIONS = ("swept", "stepped")
 DIRECTIONS = ("up", "down")
 #: how excitation levels are given (see SweepSettings.levels)
 LEVEL_KINDS = ("displacement", "acceleration")
-#: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes
+#: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes;
+#: outside the suspension band each at least LINE_SEPARATION_CYCLES / measure_s (5 Hz) from every
+#: mode of the structure, so that a glide's ringing is a line its windows fit. 110 Hz, not 100 Hz
+#: as until the twenty-sixth session: 100 Hz lay 0.6 Hz above the legs' six modes at 99.1-99.4 Hz,
+#: on a flank that falls tenfold from 99.5 to 100 Hz (X/X on the locked bed at 50 % fill 0.29 at
+#: 99.5 Hz, 0.037 at 100 Hz, 0.026 at 100.5 Hz), so that its value followed the modes' last 0.1
+#: Hz (at 100 Hz 0.043, 0.037, 0.029 at 25, 50, 93 % fill; at 110 Hz 0.077, 0.071, 0.063), and
+#: their ringing, 0.07 cycles per 0.1 s window away, kept the step simulated 5-5.7 s wherever the
+#: cells were awake there (X at 50 % fill: 5.70 s and 121 s of CPU after 75 Hz, against 0.60 s
+#: and 27 s at 110 Hz; docs/studies/speed-levers.md, twenty-sixth session)
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
-                  55.0, 75.0, 100.0, 150.0, 220.0, 300.0)
+                  55.0, 75.0, 110.0, 150.0, 220.0, 300.0)
 #: the presets' convergence criterion: each fidelity change (and, read beside it, another
 #: packing of the particles) moves every peak with particles by less than this [-]
 PEAK_BOUND = 0.05
@@ -129,7 +138,7 @@ MAX_STEP_S = 1e-4
 #: 28 Hz, at 50 % 25.5 and 100 Hz, at 75 % 23 Hz, thetaZ at 50 % 100 Hz, at 75 % 36 and
 #: 100 Hz (the 100 Hz step, beside the 99.1-99.4 Hz modes, dwelt 5.0-5.2 s simulated), each
 #: within 0.61 % of the same step simulated (docs/studies/speed-levers.md, twenty-fifth
-#: session)
+#: session); the preset's 100 Hz step is 110 Hz since the twenty-sixth session (PAPER_STEPS_HZ)
 OFF_RESONANCE_BOUND = 0.01
 BED_LOSS_FACTOR = 0.2
 

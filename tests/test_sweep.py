@@ -16,6 +16,7 @@ from harness.excitation import linear_sweep
 from harness.frf import estimate_frf
 from harness.presets import PAPER, QUICK, STEP_FH, SweepSettings, apply_overrides, load_toml, parse_assignment
 from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
+from harness.stepped import LINE_SEPARATION_CYCLES
 from harness.sweep import Case, cases, run_sweep
 from mgsp_core.interface import AXES
 from mgsp_core.validation import InputError
@@ -759,6 +760,21 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
                        on_case_done=lambda c, x: computed.append(c))[case]
     assert computed == [] and not list((stopped / "cases").glob("*_run*"))
     np.testing.assert_array_equal(joined["H"], r["H"])
+
+
+def test_paper_steps_off_the_suspension_band_lie_off_every_structural_mode(reduced):
+    """Outside the suspension band (within the windows' line separation of its six modes, where
+    the dwell rule resolves the resonance) every paper-preset step lies at least that separation,
+    LINE_SEPARATION_CYCLES / measure_s = 5 Hz, from every mode of the structure: a glide's
+    ringing is then a line its windows fit. Until the twenty-sixth session the 100 Hz step lay
+    0.6 Hz above the legs' modes at 99.1-99.4 Hz."""
+    modes = np.sort(reduced.omega_rad_s) / (2 * np.pi)
+    gap = LINE_SEPARATION_CYCLES / PAPER.measure_s
+    off_band = [f for f in PAPER.frequencies_hz if np.min(np.abs(modes[:6] - f)) >= gap]
+    assert 5.0 in off_band and 300.0 in off_band and 30.0 not in off_band
+    nearest = {f: float(np.min(np.abs(modes - f))) for f in off_band}
+    assert min(nearest.values()) >= gap, nearest
+    assert np.min(np.abs(modes - 100.0)) < 1.0, "the legs' modes lie beside 100 Hz (the step moved off them)"
 
 
 def test_locked_steps_are_the_steps_below_the_sleep_limits():
