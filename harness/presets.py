@@ -68,17 +68,22 @@ DIRECTIONS = ("up", "down")
 #: how excitation levels are given (see SweepSettings.levels)
 LEVEL_KINDS = ("displacement", "acceleration")
 #: step frequencies of the paper preset [Hz]: 5-300 Hz, every 0.5 Hz over the suspension modes;
-#: outside the suspension band each at least LINE_SEPARATION_CYCLES / measure_s (5 Hz) from every
-#: mode of the structure, so that a glide's ringing is a line its windows fit. 110 Hz, not 100 Hz
-#: as until the twenty-sixth session: 100 Hz lay 0.6 Hz above the legs' six modes at 99.1-99.4 Hz,
-#: on a flank that falls tenfold from 99.5 to 100 Hz (X/X on the locked bed at 50 % fill 0.29 at
-#: 99.5 Hz, 0.037 at 100 Hz, 0.026 at 100.5 Hz), so that its value followed the modes' last 0.1
-#: Hz (at 100 Hz 0.043, 0.037, 0.029 at 25, 50, 93 % fill; at 110 Hz 0.077, 0.071, 0.063), and
-#: their ringing, 0.07 cycles per 0.1 s window away, kept the step simulated 5-5.7 s wherever the
-#: cells were awake there (X at 50 % fill: 5.70 s and 121 s of CPU after 75 Hz, against 0.60 s
-#: and 27 s at 110 Hz; docs/studies/speed-levers.md, twenty-sixth session)
+#: outside the suspension band each on the isolation's smooth background: at least
+#: LINE_SEPARATION_CYCLES / measure_s (5 Hz) from every mode of the structure, so that a glide's
+#: ringing is a line its windows fit, and where a 1 % shift of frequency moves no direct |H| of
+#: the structure by more than 10 % (within 1.08 here), so that a step's value does not hang on
+#: the structure's exact frequencies. Until the twenty-sixth session the preset stepped at 100
+#: and 220 Hz instead of 110 and 180 Hz: 100 Hz lay 0.6 Hz above the legs' six modes at
+#: 99.1-99.4 Hz, on a flank that falls tenfold from 99.5 to 100 Hz (a 1 % shift: 18.7 times),
+#: 220 Hz on X's and Y's antiresonance after the legs' second cluster at 209.5-210.3 Hz and on
+#: Z's flank beside its own at 217.5 Hz (13.9 times); X/X on the locked bed at 100 Hz 0.043,
+#: 0.037, 0.029 at 25, 50, 93 % fill (at 110 Hz 0.077, 0.071, 0.063), at 220 Hz 0.00057-0.00032
+#: (at 180 Hz 0.036-0.030). The 100 Hz step's neighbouring modes, 0.07 cycles per 0.1 s window
+#: away, kept it simulated 5-5.7 s wherever the cells were awake there (X at 50 % fill: 5.70 s
+#: and 121 s of CPU after 75 Hz, against 0.60 s and 27 s at 110 Hz), and X at 25 % fill's 220 Hz
+#: dwelt 3.70 s on its antiresonance's noise (docs/studies/speed-levers.md, twenty-sixth session)
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
-                  55.0, 75.0, 110.0, 150.0, 220.0, 300.0)
+                  55.0, 75.0, 110.0, 150.0, 180.0, 300.0)
 #: the presets' convergence criterion: each fidelity change (and, read beside it, another
 #: packing of the particles) moves every peak with particles by less than this [-]
 PEAK_BOUND = 0.05

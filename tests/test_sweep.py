@@ -19,6 +19,7 @@ from harness.results import UFF58_ONE_POINT_NOTE, assemble, summary_table
 from harness.stepped import LINE_SEPARATION_CYCLES
 from harness.sweep import Case, cases, run_sweep
 from mgsp_core.interface import AXES
+from mgsp_core.structure.modal import modal_transmissibility
 from mgsp_core.validation import InputError
 
 #: two tiny zero-fill cases (coarse step, short sweep) for the resume and cluster tests
@@ -762,19 +763,33 @@ def test_step_runs_are_the_chunks_run_alone(tmp_path, cache):
     np.testing.assert_array_equal(joined["H"], r["H"])
 
 
-def test_paper_steps_off_the_suspension_band_lie_off_every_structural_mode(reduced):
+def test_paper_steps_off_the_suspension_band_lie_on_the_smooth_background(reduced):
     """Outside the suspension band (within the windows' line separation of its six modes, where
     the dwell rule resolves the resonance) every paper-preset step lies at least that separation,
-    LINE_SEPARATION_CYCLES / measure_s = 5 Hz, from every mode of the structure: a glide's
-    ringing is then a line its windows fit. Until the twenty-sixth session the 100 Hz step lay
-    0.6 Hz above the legs' modes at 99.1-99.4 Hz."""
+    LINE_SEPARATION_CYCLES / measure_s = 5 Hz, from every mode of the structure (a glide's
+    ringing is then a line its windows fit), and where a 1 % shift of frequency moves no direct
+    |H| of the structure by more than 10 % (its value does not hang on the structure's exact
+    frequencies). The steps of before the twenty-sixth session fail both: 100 Hz lay 0.6 Hz above
+    the legs' modes at 99.1-99.4 Hz, 220 Hz on X's antiresonance."""
     modes = np.sort(reduced.omega_rad_s) / (2 * np.pi)
     gap = LINE_SEPARATION_CYCLES / PAPER.measure_s
-    off_band = [f for f in PAPER.frequencies_hz if np.min(np.abs(modes[:6] - f)) >= gap]
-    assert 5.0 in off_band and 300.0 in off_band and 30.0 not in off_band
-    nearest = {f: float(np.min(np.abs(modes - f))) for f in off_band}
-    assert min(nearest.values()) >= gap, nearest
-    assert np.min(np.abs(modes - 100.0)) < 1.0, "the legs' modes lie beside 100 Hz (the step moved off them)"
+
+    def off_band(steps):
+        return [f for f in steps if np.min(np.abs(modes[:6] - f)) >= gap]
+
+    def nearest_mode(f):
+        return float(np.min(np.abs(modes - f)))
+
+    def sensitivity(f):
+        h = np.abs(np.diagonal(modal_transmissibility(reduced, np.array([0.99 * f, f, 1.01 * f]))).T)
+        return float(np.max(np.maximum(h[:, [0, 2]] / h[:, [1]], h[:, [1]] / h[:, [0, 2]])))
+
+    steps = off_band(PAPER.frequencies_hz)
+    assert 5.0 in steps and 300.0 in steps and 30.0 not in steps
+    assert min(nearest_mode(f) for f in steps) >= gap
+    assert max(sensitivity(f) for f in steps) <= 1.1, {f: sensitivity(f) for f in steps}
+    assert nearest_mode(100.0) < 1.0 and sensitivity(100.0) > 10.0 and sensitivity(220.0) > 10.0, \
+        "the premise: 100 and 220 Hz lie on the structure's sharp features"
 
 
 def test_locked_steps_are_the_steps_below_the_sleep_limits():
