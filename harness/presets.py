@@ -81,7 +81,7 @@ LEVEL_KINDS = ("displacement", "acceleration")
 #: (at 180 Hz 0.036-0.030). The 100 Hz step's neighbouring modes, 0.07 cycles per 0.1 s window
 #: away, kept it simulated 5-5.7 s wherever the cells were awake there (X at 50 % fill: 5.70 s
 #: and 121 s of CPU after 75 Hz, against 0.60 s and 27 s at 110 Hz), and X at 25 % fill's 220 Hz
-#: dwelt 3.70 s on its antiresonance's noise (docs/studies/speed-levers.md, twenty-sixth session)
+#: dwelt 3.2-3.7 s on its antiresonance's noise (docs/studies/speed-levers.md, twenty-sixth session)
 PAPER_STEPS_HZ = (5.0, 10.0, 15.0, 20.0, 23.0, *(25.0 + 0.5 * k for k in range(14)), 33.0, 36.0, 42.0,
                   55.0, 75.0, 110.0, 150.0, 180.0, 300.0)
 #: the presets' convergence criterion: each fidelity change (and, read beside it, another
