@@ -26,7 +26,9 @@ and 1 mm (3.6 g)), each against LIGGGHTS in the same run, and prints one table r
 (ours on the process's threads and on one), over 100,000 steps (0.1 s) unless ``--steps`` says
 otherwise: over 20,000 a flying bed's dissipation in the second half depends on when its few
 impacts fall (14 x 15 at 3.6 g: ours 3.0e-8 W, LIGGGHTS 9.7e-7 W; over 200,000 steps 0.0710 W
-both).
+both). The powers compare the two codes where the beds lift off (3.6 g); at 0.7 g they settle
+into sticking contact and their dissipation decays towards zero, so there the ratio compares two
+decaying transients (docs/studies/speed-levers.md, twenty-sixth session).
 """
 
 from __future__ import annotations
