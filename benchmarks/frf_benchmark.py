@@ -98,11 +98,10 @@ def run_direct(settings, case: Case) -> dict:
         return y
 
     judged = [AXES.index(o) for o in PAPER_OUTPUTS[a]]
-    order = settings.run_order()
-    modes = settings.ringing_modes(parameters, a, order[0], settings.amplitude(a))
+    rule = settings.case_dwell_rule(parameters, a, settings.amplitude(a))
     t1 = time.perf_counter()
-    rec = measure_stepped(advance, np.zeros(6), order, lambda f: settings.communication_step(parameters, f),
-                          settings.amplitude(a), settings.dwell_rule(order, modes_hz=modes), judged)
+    rec = measure_stepped(advance, np.zeros(6), settings.run_order(),
+                          lambda f: settings.communication_step(parameters, f), settings.amplitude(a), rule, judged)
     t_run = time.perf_counter() - t1
     measured = float(np.sum(np.diff(rec.measure_slices, axis=1)[:, 0] * rec.interval_s))
     h = float(rec.interval_s.min())

@@ -461,6 +461,15 @@ class SweepSettings:
         vertical = _wall_accelerations(rm, reach_m, axis, [frequency], amplitude, amplitude_kind)[0]
         return modes[:0] if 0.0 < lift <= vertical[0] else modes
 
+    def case_dwell_rule(self, parameters: dict, axis: str, amplitude: float,
+                        amplitude_kind: str = "displacement"):
+        """The :meth:`dwell_rule` of one run of a case with these FMU parameter values on input
+        `axis` over :meth:`run_order` from rest, at this base amplitude: its start ramp against
+        the :meth:`ringing_modes` of its first step."""
+        order = self.run_order()
+        return self.dwell_rule(order, modes_hz=self.ringing_modes(parameters, axis, order[0], amplitude,
+                                                                  amplitude_kind))
+
     def refinement(self, output: int, resolution_hz: float | None = None):
         """The :class:`harness.stepped.PeakRefinement` of these settings for output row `output`
         (None without one), at `peak_resolution_hz` unless `resolution_hz` [Hz] is given."""

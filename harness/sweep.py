@@ -378,7 +378,7 @@ def _with_locked_steps(m: _Measured, exact: _Measured, locked: np.ndarray) -> _M
 
 
 def _simulate_stepped(case: Case, s: SweepSettings, master, progress=None) -> _Measured:
-    """The stepped sine of `s.dwell_rule` through the FMU, the master stepping it
+    """The stepped sine of `s.case_dwell_rule` through the FMU, the master stepping it
     (:meth:`harness.master.FmuMaster.stepper`), from rest over a ramp against the modes its
     start would leave ringing (:meth:`SweepSettings.ringing_modes`); the input's three
     payload axes judge when a step is steady."""
@@ -391,10 +391,8 @@ def _simulate_stepped(case: Case, s: SweepSettings, master, progress=None) -> _M
     advance, y0 = master.stepper([f"base_{a}", f"base_v{a}", f"base_a{a}"], RECORDED, parameters)
     judged = [RECORDED.index(f"payload_{o}") for o in PAPER_OUTPUTS[a]]
     amplitude, kind = _base_amplitude(case, s)
-    order = s.run_order()
-    modes = s.ringing_modes(parameters, a, order[0], amplitude, kind)
-    steps = measure_stepped(advance, y0, order, lambda f: s.communication_step(parameters, f),
-                            amplitude, s.dwell_rule(order, modes_hz=modes), judged,
+    steps = measure_stepped(advance, y0, s.run_order(), lambda f: s.communication_step(parameters, f),
+                            amplitude, s.case_dwell_rule(parameters, a, amplitude, kind), judged,
                             amplitude_kind=kind, progress=progress,
                             refine=s.refinement(RECORDED.index(f"payload_{a}")))
     ex = steps.excitation
