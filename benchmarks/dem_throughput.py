@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -64,6 +65,22 @@ def scenario_design():
                             wall_restitution=0.6, friction=0.3, wall_friction=0.3,
                             rolling_friction=0.0, time_step_s=1e-6)
     return dataclasses.replace(d, particles=p)
+
+
+def one_thread_rates(design, cells, per_cell, steps, repeats, amp):
+    """Our particle-steps per second (:func:`run_ours`) with numba on one thread."""
+    import numba
+
+    nthreads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return run_ours(design, cells, per_cell, steps, repeats, amp)[1]
+    finally:
+        numba.set_num_threads(nthreads)
+
+
+def machine_load() -> str:
+    return f"machine load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
 
 
 def run_ours(design, cells, per_cell, steps, repeats, amp):
@@ -223,12 +240,9 @@ def beds_table(design, steps, repeats, exe) -> int:
     g = design.structure.gravity_m_s2
     print("| bed | g | contacts/particle | ours [particle-steps/s] | ours, 1 thread | LIGGGHTS | ratio | "
           "ratio, 1 thread | power ours/LIGGGHTS |\n|---|---|---|---|---|---|---|---|---|")
-    nthreads = numba.get_num_threads()
     for cells, per_cell, amp in BEDS:
         bed, rates, powers, contacts = run_ours(design, cells, per_cell, steps, repeats, amp)
-        numba.set_num_threads(1)
-        _, r1, _, _ = run_ours(design, cells, per_cell, steps, repeats, amp)
-        numba.set_num_threads(nthreads)
+        r1 = one_thread_rates(design, cells, per_cell, steps, repeats, amp)
         lg = run_liggghts(bed, design, steps, exe, amp)
         if lg is None:
             print("LIGGGHTS: failed")
@@ -238,8 +252,7 @@ def beds_table(design, steps, repeats, exe) -> int:
               f"{ours:.3g} ({rates.min():.3g}-{rates.max():.3g}) | {one:.3g} ({r1.min():.3g}-{r1.max():.3g}) | "
               f"{lg['rate']:.3g} | {ours / lg['rate']:.2f} | {one / lg['rate']:.2f} | "
               f"{float(np.median(powers)) / lg['power']:.3f} |")
-    print(f"{steps} steps of {bed.dt:g} s, {repeats} repeats; {nthreads} threads; machine load average "
-          f"{__import__('os').getloadavg()[0]:.2f} on {__import__('os').cpu_count()} cores")
+    print(f"{steps} steps of {bed.dt:g} s, {repeats} repeats; {numba.get_num_threads()} threads; {machine_load()}")
     return 0
 
 
@@ -256,8 +269,10 @@ def main(argv=None):
     design = scenario_design()
     a.steps = a.steps or (100000 if a.beds else 20000)
     if a.beds:
+        if a.no_liggghts:
+            ap.error("--beds runs LIGGGHTS beside ours: leave out --no-liggghts")
         exe = shutil.which("liggghts")
-        if exe is None or a.no_liggghts:
+        if exe is None:
             print("--beds needs liggghts on PATH (the Debian package liggghts)")
             return 1
         return beds_table(design, a.steps, a.repeats, exe)
@@ -269,15 +284,9 @@ def main(argv=None):
           f"(min {rates.min():.4g}, max {rates.max():.4g})")
     print(f"  dissipated power, second half: {np.median(powers):.6g} W "
           f"(repeats identical: {np.ptp(powers) == 0.0})")
-    import numba
-
-    nthreads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    _, r1, _, _ = run_ours(design, a.cells, a.per_cell, a.steps, 3, a.amplitude)
-    numba.set_num_threads(nthreads)
+    r1 = one_thread_rates(design, a.cells, a.per_cell, a.steps, 3, a.amplitude)
     print(f"  one thread: median {np.median(r1):.4g} particle-steps/s "
-          f"(min {r1.min():.4g}, max {r1.max():.4g}); machine load average "
-          f"{__import__('os').getloadavg()[0]:.2f} on {__import__('os').cpu_count()} cores")
+          f"(min {r1.min():.4g}, max {r1.max():.4g}); {machine_load()}")
     print("  scaling (5000 steps):")
     for cells in (16, 32, 64):
         b, r, _, _ = run_ours(design, cells, a.per_cell, 5000, 3, a.amplitude)
