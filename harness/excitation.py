@@ -304,25 +304,6 @@ def smoothstep(s):
             60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
 
 
-def bump(s):
-    """``64 s^3 (1 - s)^3`` on [0, 1] (1 at s = 1/2; it and its first two derivatives vanish at
-    both ends: a glide's envelope returns to the plain signal smoothly, :meth:`ContinuousSine.glide`).
-
-    Parameters
-    ----------
-    s : array_like
-        Elapsed fraction of the glide [-], in [0, 1].
-
-    Returns
-    -------
-    b, db, d2b : ndarray
-        The bump and its first and second derivatives in s.
-    """
-    s = np.asarray(s, dtype=float)
-    return (64.0 * s**3 * (1.0 - s) ** 3, 192.0 * s**2 * (1.0 - s) ** 2 * (1.0 - 2.0 * s),
-            384.0 * s * (1.0 - s) * ((1.0 - 2.0 * s) ** 2 - s * (1.0 - s)))
-
-
 class ContinuousSine:
     """A phase-continuous sine produced block by block on a sample grid, ``k dt`` unless
     :meth:`resample` changes the interval.
@@ -377,15 +358,9 @@ class ContinuousSine:
         """The next `duration` [s] at the current frequency (:class:`Excitation`)."""
         return self.glide(self.frequency, duration)
 
-    def glide(self, frequency, duration, envelope=0j):
+    def glide(self, frequency, duration):
         """The next `duration` [s], the frequency moving to `frequency` [Hz] along
-        :func:`smoothstep` (:class:`Excitation` with absolute times).
-
-        A complex `envelope` c multiplies the signal's analytic form by ``1 + c bump(s)``
-        (:func:`bump`, s the glide's elapsed fraction): ``Re c`` scales its amplitude, ``Im c``
-        adds its quadrature (a phase lead) for the middle of the glide; at both ends the
-        signal is the plain glide's to its second derivative (the landing of
-        :func:`harness.stepped.landing_envelope`)."""
+        :func:`smoothstep` (:class:`Excitation` with absolute times)."""
         check_positive("frequency", frequency)
         check_below_nyquist("frequency", frequency, self.dt)
         check_positive("duration", duration)
@@ -401,16 +376,9 @@ class ContinuousSine:
             window = taper(np.minimum(t, self.ramp_s), 2.0 * self.ramp_s, self.ramp_s)
         else:
             window = (np.ones_like(t), np.zeros_like(t), np.zeros_like(t))
-        law = (f, jump * dstep / duration, jump * d2step / duration**2, self.amplitude, self.amplitude_kind)
-        active = np.ones(t.size, dtype=bool)
-        block = _sweep_excitation(t, active, phase, *law, window)
-        if envelope != 0:  # Im((1 + c b) E exp(i phase)) = E sin(phase) + b (Re c E sin(phase) + Im c E cos(phase))
-            b, db, d2b = bump((t - self.time) / duration)
-            parts = [block] + [_sweep_excitation(t, active, phase + shift, *law,
-                                                 (c * b, c * db / duration, c * d2b / duration**2))
-                               for c, shift in ((envelope.real, 0.0), (envelope.imag, 0.5 * np.pi)) if c != 0]
-            block = Excitation(t, *(sum(getattr(q, n) for q in parts) for n in ("displacement", "velocity",
-                                                                                  "acceleration")), f)
+        block = _sweep_excitation(t, np.ones(t.size, dtype=bool), phase, f, jump * dstep / duration,
+                                  jump * d2step / duration**2, self.amplitude, self.amplitude_kind,
+                                  window)
         self.time, self.n_samples = end, n_end
         self.phase += 2.0 * np.pi * duration * (f_a + 0.5 * jump)
         self.frequency = float(frequency)

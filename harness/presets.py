@@ -37,14 +37,7 @@ from harness.case_design import (
     rolling_bed_model,
     simulated_cells,
 )
-from harness.stepped import (
-    ESTIMATE_LINES,
-    LANDING_LIMIT,
-    LANDING_LONGEST_S,
-    LANDING_SHARE,
-    LANDING_STEPS,
-    LINE_SEPARATION_CYCLES,
-)
+from harness.stepped import ESTIMATE_LINES, LINE_SEPARATION_CYCLES
 from mgsp_core.config import STANDARD_GRAVITY_M_S2, check_cell_count
 from mgsp_core.interface import AXES, CONFIG_FILE, PARAMETERS
 from mgsp_core.validation import (
@@ -570,10 +563,6 @@ class SweepSettings:
             # since 2026-12-24 the estimate fits up to ESTIMATE_LINES lines found over its own
             # samples: every simulated step's estimate changed, so none computed before is reused
             d["estimate_lines"] = [ESTIMATE_LINES, "over the estimate's samples"]
-            # since the twenty-seventh session each glide lands the mode fitted to the last
-            # steps in the next one's steady state: every simulated step from a run's fourth on
-            # changed, so none computed before is reused
-            d["glide"] = ["landing", LANDING_STEPS, LANDING_LIMIT, LANDING_LONGEST_S, LANDING_SHARE]
         if set(self.grid.get("seed", ())) | {self.parameters.get("seed", 0)} != {0}:
             # another seed holds seed 0's particle count since 88625ba (packing.COUNT_SEED):
             # its cases computed before are not reused (seed 0's are, unchanged)

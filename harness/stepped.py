@@ -59,24 +59,6 @@ A :class:`DwellRule` says how many windows a step measures:
   is then found and fitted like any other. A step that settles in its least four windows
   is measured as without this.
 
-  A glide from one step's steady state to the next leaves the modes near them out of the next
-  one's, and near a resonance the transient decays only at the damped mode's rate while it
-  beats against the fundamental too slowly for a few windows to tell it from the steady
-  state. So with a tolerance > 0, each glide after a run's third step *lands*: the
-  mode is fitted to the last `LANDING_STEPS` steps' estimates of the judged output with the
-  largest ``|H|`` at the last of them, ``H(w) = C + R / (w - w_r)`` through the three points
-  (``w_r = w_d + i sigma``, damped where ``0 < sigma < w_d / 2``); where the plain glide of
-  `transition_s` would leave that mode, forced by the base displacement and in steady state
-  at the previous step, off its steady state at the next by more than `LANDING_SHARE` of the
-  tolerance still at the start of the step's least estimate (after its settle dwell and half
-  its least windows, the transient decaying as ``exp(-sigma t)``), the glide's complex
-  envelope (:meth:`harness.excitation.ContinuousSine.glide`) is the one that brings it there
-  at the glide's end, and the glide is lengthened where that envelope would exceed
-  `LANDING_LIMIT` (to at most `LANDING_LONGEST_S`; :func:`landing_glide`). Exact for one
-  linear mode; elsewhere (no damped mode fitted, or the plain glide close enough) the glide
-  is plain. The steady part of every step is the plain sine: only the glides between them
-  are shaped.
-
 Both run the same schedule of glides, settle dwells and measure windows: with a tolerance
 of 0, :func:`measure_stepped` plays exactly the signal of :func:`stepped_sine`.
 
@@ -108,14 +90,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import simpson
 
-from harness.excitation import ContinuousSine, Excitation, bump, check_below_nyquist, concatenate, smoothstep
+from harness.excitation import ContinuousSine, Excitation, check_below_nyquist, concatenate
 from harness.frf import fundamental, ringing_lines
 from mgsp_core.validation import check_integer, check_positive, check_range, fail
 
-__all__ = ["DwellRule", "PeakRefinement", "SteppedRecord", "SteppedSine", "cycles", "landing_glide",
-           "measure_stepped", "refined_frequencies", "stepped_sine", "window_statistics"]
+__all__ = ["DwellRule", "PeakRefinement", "SteppedRecord", "SteppedSine", "cycles", "measure_stepped",
+           "refined_frequencies", "stepped_sine", "window_statistics"]
 
 
 @dataclass(frozen=True)
@@ -130,8 +111,7 @@ class DwellRule:
     measure_cycles : ndarray of int, shape (n_steps,)
         Cycles per measure window, >= 1.
     transition_s : float
-        Duration of the frequency glide between steps [s], > 0 (a landing glide's envelope,
-        module text, falls as its inverse).
+        Duration of the frequency glide between steps [s], > 0.
     ramp_cycles : int
         Cycles of the C2 start taper (first step), >= 0.
     tolerance : float
@@ -270,22 +250,6 @@ ESTIMATE_LINES = 4
 #: line put it (module text): the line's frequency found in the step's own record may lie
 #: closer than the previous step's estimate
 SEPARATING_MARGIN = 1.25
-
-
-#: steps whose estimates the landing glide's mode is fitted to (module text): the fewest that
-#: fix C, R and w_r
-LANDING_STEPS = 3
-#: largest |envelope| of a landing glide [-] (module text); on the linear SDOF at zeta = 0.02 a
-#: 0.2 s glide across its resonance needs about 2
-LANDING_LIMIT = 2.0
-#: a plain glide is kept where what it leaves of the fitted mode's transient has decayed to
-#: this share of the tolerance by the next step's least estimate (module text); at 1 the SDOF
-#: of tests/test_stepped.py (zeta = 0.02) settled up to 1.2 % off at a tolerance of 2 %
-LANDING_SHARE = 0.25
-#: longest landing glide [s] (module text)
-LANDING_LONGEST_S = 0.5
-#: samples of the landing glide's integrals (Simpson; 2 per cent of a cycle at 300 Hz over 0.2 s)
-LANDING_SAMPLES = 4001
 
 
 def cycles(seconds, frequency, least):
@@ -472,82 +436,7 @@ def refined_frequencies(frequencies, magnitude, refine: PeakRefinement) -> np.nd
     return np.sort(np.array([f for f, _ in measured]))
 
 
-def landing_glide(frequencies, transmissibility, f_from, f_to, shortest_s, tolerance, decay_s,
-                  amplitude_kind="displacement"):
-    """The duration and envelope of the glide from `f_from` to `f_to` that lands the mode
-    fitted to the last steps (module text), for :meth:`harness.excitation.ContinuousSine.glide`.
-
-    Parameters
-    ----------
-    frequencies : array_like, shape (n,)
-        Frequencies of the steps run so far [Hz], in run order; the last LANDING_STEPS are used.
-    transmissibility : array_like, complex, shape (n,)
-        Their estimates of one output's transmissibility [-] (:func:`harness.frf.fundamental`'s
-        phase convention).
-    f_from, f_to : float
-        The glide's start and end frequencies [Hz], > 0.
-    shortest_s : float
-        The plain glide's duration [s], > 0.
-    tolerance : float
-        A plain glide is kept where what it leaves of the mode's transient has decayed to at most
-        LANDING_SHARE of this [-] of the next steady state after `decay_s`.
-    decay_s : float
-        Time from the glide's end to the next step's least estimate [s], >= 0 (its settle
-        dwell and the first half of its least windows).
-    amplitude_kind : {'displacement', 'acceleration'}
-        What the base amplitude holds constant (the mode is forced by the base displacement).
-
-    Returns
-    -------
-    duration : float
-        `shortest_s`, or longer where the landing needs an envelope above LANDING_LIMIT in
-        it: as long as one of LANDING_LIMIT needs (the envelope falls as the inverse of the
-        duration), at most LANDING_LONGEST_S [s].
-    envelope : complex
-        ``|c| <= LANDING_LIMIT``; 0 with fewer than LANDING_STEPS distinct steps, where they
-        give no damped mode, or where the plain glide is kept.
-    """
-    f = np.asarray(frequencies, dtype=float)[-LANDING_STEPS:]
-    h = np.asarray(transmissibility, dtype=complex)[-LANDING_STEPS:]
-    if f.size < LANDING_STEPS or np.unique(f).size < f.size or not np.isfinite(h).all():
-        return shortest_s, 0j
-    w = 2.0 * np.pi * f
-    try:  # H (w - w_r) = R + C (w - w_r): H w = (R - C w_r) + C w + w_r H
-        _, _, w_r = np.linalg.solve(np.column_stack([np.ones(f.size), w, h]), h * w)
-    except np.linalg.LinAlgError:
-        return shortest_s, 0j
-    if not (np.isfinite(w_r) and w_r.real > 0.0 and 0.0 < w_r.imag < 0.5 * w_r.real):
-        return shortest_s, 0j
-    pole = 1j * w_r  # the mode's free motion, exp(pole t)
-    c, missed = _landing(pole, f_from, f_to, shortest_s, amplitude_kind)
-    if missed * np.exp(pole.real * decay_s) <= LANDING_SHARE * tolerance:
-        return shortest_s, 0j
-    duration = shortest_s
-    if abs(c) > LANDING_LIMIT:
-        duration = min(shortest_s * abs(c) / LANDING_LIMIT, LANDING_LONGEST_S)
-        c, _ = _landing(pole, f_from, f_to, duration, amplitude_kind)
-    return duration, complex(c if abs(c) <= LANDING_LIMIT else c * LANDING_LIMIT / abs(c))
-
-
 # ------------------------------------------------------------------------ internals
-
-
-def _landing(pole, f_from, f_to, duration, amplitude_kind):
-    """The envelope c that lands a mode with free motion ``exp(pole t)`` [1/s] at the end of
-    a glide from `f_from` to `f_to` [Hz] over `duration` [s], and how far off its steady state
-    [-] the plain glide leaves it: ``q' = pole q + F (1 + c b) exp(i phase)`` with q in steady
-    state at both ends, F the base displacement's amplitude law."""
-    s = np.linspace(0.0, 1.0, LANDING_SAMPLES)
-    w_a, w_b = 2.0 * np.pi * f_from, 2.0 * np.pi * f_to
-    step, integral, _, _ = smoothstep(s)
-    omega = w_a + (w_b - w_a) * step
-    phase = duration * (w_a * s + (w_b - w_a) * integral)
-    force = np.ones(s.size) if amplitude_kind == "displacement" else 1.0 / omega**2
-    kernel = np.exp(-pole * duration * s + 1j * phase) * force
-    plain, shaped = (duration * simpson(kernel * g, x=s) for g in (1.0, bump(s)[0]))
-    start = force[0] / (1j * w_a - pole)
-    end = force[-1] * np.exp(1j * phase[-1] - pole * duration) / (1j * w_b - pole)
-    return (end - start - plain) / shaped, abs(end - start - plain) / abs(end)
 
 
 def _step_frequencies(frequencies, refine, measured):
@@ -649,7 +538,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
     given = _checked(frequencies, interval, rule)
     settle_given, measure_given = list(rule.settle_cycles), list(rule.measure_cycles)
     sine = ContinuousSine(given[0], interval(given[0]), amplitude, amplitude_kind, rule.ramp_cycles / given[0])
-    blocks, run_f, measured, estimates = [], [], [], []
+    blocks, run_f, measured = [], [], []
     steps = {k: [] for k in ("measure_slices", "windows", "uncertainty", "drift", "settled", "dwell_s",
                              "interval_s", "window_lines_hz")}
 
@@ -669,14 +558,7 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
                                                                                   refine.measure_s))
         if k:
             sine.resample(_checked_interval(interval, max(f, sine.frequency)))
-            duration, envelope = rule.transition_s, 0j
-            if rule.tolerance > 0 and len(run_f) >= LANDING_STEPS:
-                row_h = np.array(estimates)
-                row_h = row_h[:, int(np.argmax(np.abs(row_h[-1])))]
-                duration, envelope = landing_glide(run_f, row_h, sine.frequency, f, rule.transition_s,
-                                                   rule.tolerance, (settle + MIN_WINDOWS // 2 * measure) / f,
-                                                   amplitude_kind)
-            play(sine.glide(f, duration, envelope))
+            play(sine.glide(f, rule.transition_s))
         sine.resample(_checked_interval(interval, f))
         t_step, step_start = sine.time, sine.n_samples
         if settle:
@@ -686,7 +568,6 @@ def _run_schedule(frequencies, dt, amplitude, amplitude_kind, rule: DwellRule, r
             sine, f, measure / f, t_step, step_start, rule, play, windows_h if needs_h else None,
             steps["window_lines_hz"][-1] if steps["window_lines_hz"] else ())
         run_f.append(f)
-        estimates.append(estimate)
         if refine is not None:
             measured.append((f, float(abs(estimate[row]))))
         for name, value in zip(("uncertainty", "drift", "settled", "window_lines_hz"), statistics):

@@ -250,51 +250,6 @@ def test_continuous_sine_blocks_join_without_seams():
     assert after.time[0] == pytest.approx(0.7, abs=dt), "blocks continue the sample grid"
 
 
-def test_a_shaped_glide_is_the_plain_one_times_its_complex_envelope_and_joins_it_smoothly():
-    """The envelope c multiplies the analytic signal by 1 + c bump(s): the displacement is
-    Im((1 + c b) E exp(i phase)) of the plain glide's E and phase, its velocity and
-    acceleration are its derivatives, and at both ends it joins the plain signal to the second
-    derivative (the bump and its first two derivatives vanish there); c = 0 is the plain
-    glide bitwise."""
-    dt, amp, c = 1e-5, 1e-3, 0.7 - 1.3j
-    blocks = {}
-    for name, envelope in (("plain", 0j), ("zero", 0j), ("shaped", c)):
-        sine = ex.ContinuousSine(20.0, dt, amp)
-        sine.dwell(0.1)
-        blocks[name] = (sine.glide(23.0, 0.2, envelope), sine.dwell(0.05))
-    for got, want in zip(blocks["zero"], blocks["plain"]):
-        np.testing.assert_array_equal(got.displacement, want.displacement)
-    glide, after = blocks["shaped"]
-    plain = blocks["plain"][0]
-    b = ex.bump((glide.time - glide.time[0]) / 0.2)[0]
-    # the plain glide's quadrature: E cos(phase), from its displacement and velocity
-    omega = 2 * np.pi * plain.frequency
-    quadrature = (plain.velocity - 0.0) / omega  # E constant: v = E omega cos(phase) + E' sin(phase)
-    assert_close(glide.displacement, plain.displacement * (1 + c.real * b) + c.imag * b * quadrature,
-                 atol=2e-3 * amp, quantity="shaped displacement [m]")
-    for x, v, scale, what in ((glide.displacement, glide.velocity, amp * 2 * np.pi * 23 * 3, "velocity"),
-                              (glide.velocity, glide.acceleration, amp * (2 * np.pi * 23) ** 2 * 3,
-                               "acceleration")):
-        assert_close(central_difference(x, dt), v[1:-1], atol=1e-5 * scale,
-                     quantity=f"shaped glide {what} against the derivative")
-    np.testing.assert_array_equal(after.displacement, blocks["plain"][1].displacement)
-    for name in ("displacement", "velocity", "acceleration"):
-        assert_close(getattr(glide, name)[[0, -1]], getattr(plain, name)[[0, -1]],
-                     atol=1e-4 * np.abs(getattr(plain, name)).max(), quantity=f"{name} at the glide's ends")
-    assert np.abs(glide.displacement).max() > 1.5 * amp, "the envelope acts mid-glide"
-
-
-def test_bump_vanishes_to_its_second_derivative_at_both_ends():
-    s = np.linspace(0.0, 1.0, 20001)
-    b, db, d2b = ex.bump(s)
-    assert b[10000] == pytest.approx(1.0, abs=1e-15), "peak 1 at s = 1/2"
-    for f in (b, db, d2b):
-        assert f[0] == 0.0 and abs(f[-1]) < 1e-12, "zero at both ends"
-    ds = s[1] - s[0]
-    assert_close(central_difference(b, ds), db[1:-1], atol=1e-6, quantity="bump derivative")
-    assert_close(central_difference(db, ds), d2b[1:-1], atol=1e-5, quantity="bump second derivative")
-
-
 # ------------------------------------------------------------------------ validation
 
 GOOD = dict(f_s=5.0, f_end=300.0, t_end=1.0, dt=1e-4, amplitude=1e-3)

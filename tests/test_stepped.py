@@ -9,15 +9,10 @@ import pytest
 from conftest import assert_close, central_difference, second_difference
 from scipy import signal
 
-from harness import stepped
-from harness.excitation import ContinuousSine
-from harness.frf import fundamental, stepped_sine_frf
+from harness.frf import stepped_sine_frf
 from harness.stepped import (
-    LANDING_LIMIT,
-    MIN_WINDOWS,
     DwellRule,
     PeakRefinement,
-    landing_glide,
     measure_stepped,
     refined_frequencies,
     stepped_sine,
@@ -163,18 +158,10 @@ def test_a_fixed_dwell_run_plays_the_signal_made_beforehand():
 # ---------------------------------------------------------------- dwelling until steady
 
 
-@pytest.fixture
-def plain_glides(monkeypatch):
-    """Glides that do not land (:func:`harness.stepped.landing_glide` keeps every plain one):
-    the dwell rule judging what a plain glide leaves."""
-    monkeypatch.setattr(stepped, "landing_glide", lambda f, h, f_from, f_to, shortest, *_: (shortest, 0j))
-
-
-def test_dwelling_until_steady_gives_the_steady_state_where_a_fixed_dwell_does_not(plain_glides):
+def test_dwelling_until_steady_gives_the_steady_state_where_a_fixed_dwell_does_not():
     """zeta = 0.02: a transient decays in about 1/(zeta w) = 0.27 s. A fixed 0.1 s settle
     and one 0.1 s window miss the steady state near the resonance by several per cent; the
-    rule (tolerance 0.5 %) dwells there until it is reached (plain glides: landing ones take
-    most of the transient, below)."""
+    rule (tolerance 0.5 %) dwells there until it is reached."""
     fixed, err_fixed = run(rule(0.0))
     assert (fixed.windows == 1).all() and fixed.settled.all()
     assert np.abs(err_fixed).max() > 0.03, "a 0.2 s dwell is not steady at zeta = 0.02"
@@ -245,37 +232,15 @@ def test_a_sample_interval_per_step_gives_each_step_its_own_steady_state():
     assert rec.settled.all() and np.abs(err).max() < 0.01, f"relative error of H per step: {np.round(err, 4)}"
 
 
-def test_noise_is_averaged_and_reported(plain_glides):
+def test_noise_is_averaged_and_reported():
     """White output noise of 10 % of the base amplitude: a step dwells until the standard error
-    of its estimate is below the tolerance, and the error stays within a few of them (plain
-    glides: the noise alone)."""
+    of its estimate is below the tolerance, and the error stays within a few of them."""
     rec, err = run(rule(0.01), noise=1e-5)
     quiet, _ = run(rule(0.01))
     assert rec.settled.all()
     assert rec.windows.sum() > quiet.windows.sum(), "noise makes the steps dwell longer"
     assert np.all(np.abs(err) <= 4 * np.maximum(rec.uncertainty, 0.0025)), \
         f"error {np.round(err, 4)} against the reported uncertainty {np.round(rec.uncertainty, 4)}"
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_landing_from_noisy_estimates_keeps_each_step_about_the_tolerance_in_fewer_windows(seed):
-    """The same noise with landing glides: the mode is fitted to noisy estimates, so a landing
-    is not exact and a step may settle on what is left of its transient, but within 1.5
-    tolerances of the exact steady state (1.02-1.05 % at a tolerance of 1 %, where plain
-    glides give 0.83-1.33 %), in at most 3/4 of the plain glides' windows (about half)."""
-    system = sdof_system()
-    records = []
-    for land in (True, False):
-        with pytest.MonkeyPatch.context() as m:
-            if not land:
-                m.setattr(stepped, "landing_glide", lambda f, h, f_from, f_to, shortest, *_: (shortest, 0j))
-            rec = measure_stepped(advancer(system, 1e-5, seed), [0.0], STEPS, DT, 1e-4, rule(0.01), [0])
-        est = stepped_sine_frf(rec.excitation.time, rec.excitation.displacement, rec.outputs,
-                               rec.step_frequency, rec.measure_slices, rec.lines_hz)
-        records.append((rec, est.H[0] / exact_response(system, rec.step_frequency) - 1.0))
-    (landed, err), (plain, _) = records
-    assert landed.settled.all() and np.abs(err).max() < 0.015, f"relative error {np.round(np.abs(err), 4)}"
-    assert landed.windows.sum() <= 0.75 * plain.windows.sum(), f"windows {landed.windows} against {plain.windows}"
 
 
 def test_off_resonance_steps_fit_the_ringing_mode_and_end_at_the_least_dwell():
@@ -392,80 +357,6 @@ def test_a_start_near_a_mode_ramps_over_beats_and_its_first_window_is_steady():
         assert far.ramp_cycles == STEP_RAMP_CYCLES
     at = PAPER.dwell_rule([F_N], modes_hz=[F_N])
     assert at.ramp_cycles == int(0.5 * PAPER.max_dwell_s * F_N) == at.settle_cycles[0]
-
-
-def glide_error(envelope, f_from=29.5, f_to=30.0, duration=0.2):
-    """Relative error of the SDOF's first 0.1 s window at `f_to` [Hz] after a glide from the
-    steady state at `f_from` [Hz] (4 s: 15 decay times at ZETA), against its exact steady state."""
-    advance, sine = advancer(sdof_system()), ContinuousSine(f_from, DT, 1e-4)
-    for block in (sine.dwell(4.0), sine.glide(f_to, duration, envelope)):
-        advance(np.vstack([block.displacement, block.velocity, block.acceleration]), DT)
-    window = sine.dwell(0.1)
-    y = advance(np.vstack([window.displacement, window.velocity, window.acceleration]), DT)[0]
-    h = fundamental(window.time, y, f_to)[0] / fundamental(window.time, window.displacement, f_to)[0]
-    return abs(h / (exact_response(sdof_system(), [f_to])[0] * np.exp(2j * np.pi * f_to * DT)) - 1.0)
-
-
-@pytest.mark.parametrize("f_from, f_to", [(29.5, 30.0), (30.0, 30.5), (31.5, 33.0), (26.0, 26.5)])
-def test_a_landing_glide_brings_the_fitted_mode_to_its_next_steady_state(f_from, f_to):
-    """The envelope designed from three steps' exact transmissibilities of the SDOF (zeta =
-    0.02, 30 Hz) lands it in the next step's steady state: its first window after a 0.2 s
-    glide lies within 0.2 % of it (0.04-0.07 %), where the plain glide leaves it 3.7 % off
-    half a hertz apart below the resonance and 37 % off beside it."""
-    steps = f_from - np.array([1.0, 0.5, 0.0])
-    h = exact_response(sdof_system(), steps) * np.exp(2j * np.pi * steps * DT)
-    duration, c = landing_glide(steps, h, f_from, f_to, 0.2, 0.0, 0.0)
-    assert duration == 0.2, "an envelope within LANDING_LIMIT keeps the glide's length"
-    landed, plain = glide_error(c, f_from, f_to), glide_error(0j, f_from, f_to)
-    assert landed < 2e-3, f"landed {landed:.4f}, plain {plain:.4f}, envelope {c:.3f}"
-    if abs(f_to - F_N) <= 1.0:
-        assert plain > 0.04, f"the plain glide misses the steady state near the resonance: {plain:.4f}"
-
-
-def test_a_glide_lands_only_a_damped_mode_it_would_leave_off_its_steady_state():
-    """No landing from two steps, a repeated one, a flat response or a growing mode; a plain
-    glide that leaves the mode within the tolerance, or whose transient has decayed within it
-    by the next step's least estimate, is kept; a short glide beside a sharp mode
-    is lengthened so that its envelope stays within LANDING_LIMIT, and that envelope lands it."""
-    f = np.array([29.0, 29.5, 30.0])
-    mode = lambda f_r, sigma: 1.0 / (2 * np.pi * (f - f_r) - 1j * sigma)  # noqa: E731  (fundamental's phase)
-    plain = (0.05, 0j)
-    assert landing_glide(f[:2], mode(30.2, 3.0)[:2], 30.0, 30.5, 0.05, 0.0, 0.0) == plain, "two steps fix no mode"
-    assert landing_glide([29.0, 29.5, 29.5], mode(30.2, 3.0), 30.0, 30.5, 0.05, 0.0, 0.0) == plain, "a repeated step"
-    assert landing_glide(f, np.full(3, 2.0 + 0j), 30.0, 30.5, 0.05, 0.0, 0.0) == plain, "a flat response has no mode"
-    assert landing_glide(f, mode(30.2, -3.0), 30.0, 30.5, 0.05, 0.0, 0.0) == plain, "a growing mode is not landed"
-    assert landing_glide(f, mode(60.0, 3.0), 30.0, 30.5, 0.05, 0.02, 0.0) == plain, \
-        "a mode far away is left within the tolerance by the plain glide"
-    assert landing_glide(f, mode(30.2, 3.0), 30.0, 30.5, 0.05, 0.02, 2.0) == plain, \
-        "a transient that has decayed by the step's least estimate is left to decay"
-    duration, c = landing_glide(f, mode(30.2, 3.0), 30.0, 30.5, 0.05, 0.02, 0.0)
-    assert 0.05 < duration <= stepped.LANDING_LONGEST_S and abs(c) == pytest.approx(LANDING_LIMIT), \
-        f"lengthened to {duration:.3f} s, envelope {abs(c):.3f}"
-    shorter, c_short = stepped._landing(1j * (2 * np.pi * 30.2 + 3.0j), 30.0, 30.5, 0.05, "displacement")
-    assert abs(shorter) > LANDING_LIMIT and c_short > 0.1, "the plain 0.05 s glide misses; landing needs more"
-    _, missed = stepped._landing(1j * (2 * np.pi * 30.2 + 3.0j), 30.0, 30.5, duration, "displacement")
-    assert missed > 0.1, "the lengthened glide alone, plain, would not land"
-
-
-def test_dwelling_until_steady_with_landing_glides_settles_each_step_in_the_least_windows(monkeypatch):
-    """SDOF at zeta = 0.02, steps every 0.5 Hz across its resonance, 0.05 s glides, tolerance
-    2 %: with the glides landing (after the third step) every step within 1 Hz of the
-    resonance settles in at most one window more than the least, every step in at most twice
-    the least, and within half the tolerance of the exact steady state (a
-    plain glide is kept where it leaves the mode within the tolerance); with the plain glides
-    the steps by the resonance dwell longer, and settle up to 1.9 % off against 0.5 % (the
-    transient beats against the fundamental too slowly for the drift to show it)."""
-    steps = np.arange(25.0, 33.01, 0.5)
-    r = rule(0.02, settle_s=0.2, steps=steps)
-    landed, err = run(r, steps=steps)
-    near = np.abs(steps - F_N) <= 1.0
-    assert landed.settled.all() and (landed.windows[near] <= MIN_WINDOWS + 1).all() \
-        and landed.windows.max() <= 2 * MIN_WINDOWS, f"windows {landed.windows}"
-    assert np.abs(err).max() < 0.01, f"relative error of H per step: {np.round(np.abs(err), 4)}"
-    monkeypatch.setattr(stepped, "landing_glide", lambda f, h, f_from, f_to, shortest, *_: (shortest, 0j))
-    plain, err_plain = run(r, steps=steps)
-    assert plain.windows.sum() > landed.windows.sum() + 10, f"windows {plain.windows}"
-    assert np.abs(err_plain).max() > max(0.015, 3 * np.abs(err).max()), f"relative error of H per step: {np.round(np.abs(err_plain), 4)}"
 
 
 def test_same_system_and_rule_give_the_same_record_bitwise():
