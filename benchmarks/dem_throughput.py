@@ -80,6 +80,7 @@ def one_thread_rates(design, cells, per_cell, steps, repeats, amp):
 
 
 def machine_load() -> str:
+    """The one-minute load average and the core count, as printed beside each timing."""
     return f"machine load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
 
 
