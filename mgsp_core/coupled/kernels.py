@@ -1,7 +1,9 @@
 """Numba kernels of the coupled FEM-DEM step: modal equations and particles advanced together.
 
 Plain ``@njit(cache=True)`` functions over SI arrays, no I/O, no allocation in the loop.
-The layer :mod:`mgsp_core.coupled.simulator` builds the arrays.
+The layer :mod:`mgsp_core.coupled.simulator` builds the arrays. :func:`comm_step` and
+:func:`advance`, which call the DEM once per sub-step, are compiled without numba's reference
+counting (``_nrt=False``, as the DEM's step path is: see :mod:`mgsp_core.particles.kernels`).
 
 Per sub-step of dt (tau from the communication step's start):
 
@@ -147,7 +149,7 @@ def _propagate(disc, q, qd, f0, slope, curv, q_out, qd_out):
                      + disc[m, 9] * curv[m])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def advance(n_sub, dt, disc, disc_half, om2, c, phi_top, rigid_top, part, m_rigid,
             x0, v0, a0, jerk, snap, q, qd, wrench, ledger,
             bed, geom, prm, p_ref, dem_acc, scratch, work):
@@ -261,7 +263,7 @@ def outputs(model, base, q, qd, wrench, q_eq, wrench_eq, out):
             out[18 + i] += -m_rigid[i, k] * ab[k] + rigid_top[k, i] * (wrench[k] - wrench_eq[k])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def comm_step(h, n_sub, disc, disc_half, model, inp, base, clock, q, qd, wrench, q_eq, wrench_eq, ledger,
               bed, geom, prm, p_ref, dem_acc, work, out):
     """One communication step of h [s] in n_sub equal sub-steps.

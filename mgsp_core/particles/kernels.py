@@ -35,6 +35,15 @@ vector indexed by the ``P_*`` constants below.  Particles of cell c are
 One compilation per kernel.  Kernels call each other with run-time flags (``np.bool_``) and
 signed cell indices (``np.int64`` inside ``prange`` loops, whose index is unsigned): numba
 compiles a callee once more for every literal flag and every index type it is called with.
+
+No reference counting on the step's path.  The kernels that run once or more per DEM step
+(:func:`dem_step`, :func:`_all_cells`, :func:`_cell_step`, :func:`_reduce`, and
+:func:`_shake_cell` for the prescribed shakes and the packings' settling) are compiled with
+numba's runtime off (``_nrt=False``): they allocate nothing (an allocation there fails to
+compile), and with it on each call increments and decrements the reference count of every
+array of ``bed`` and ``geom`` it touches, about a hundred atomic operations per cell and step,
+which was half the DEM's time on a bed of 15 particles per cell (docs/studies/speed-levers.md,
+twenty-eighth session). The results are bitwise the same.
 """
 
 from __future__ import annotations
@@ -745,7 +754,7 @@ def _wake(c, s0, s1, bed):
         cu[c, k] = cw[c, k]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance):
     """One velocity-Verlet step of cell c's particles, the walls at u, moving with ud and
     accelerating with udd (see :func:`dem_step`), or, when not ``advance``, the loads at the
@@ -910,7 +919,7 @@ def _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance):
         _cell_step(np.int64(c), bed, geom, prm, p_ref, u, ud, udd, advance)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _all_cells(bed, geom, prm, p_ref, u, ud, udd, advance):
     if _parallel(bed, prm):
         _all_cells_parallel(bed, geom, prm, p_ref, u, ud, udd, advance)
@@ -919,7 +928,7 @@ def _all_cells(bed, geom, prm, p_ref, u, ud, udd, advance):
             _cell_step(c, bed, geom, prm, p_ref, u, ud, udd, advance)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _reduce(bed, geom, p_ref, out, acc, accumulate):
     """Sum the per-cell wrenches and energies, times the weights, in cell order."""
     cell_wr = bed.cell_wr
@@ -948,7 +957,7 @@ def _reduce(bed, geom, p_ref, out, acc, accumulate):
                 acc[k] += wt * cell_en[c, k]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def dem_step(bed, geom, prm, p_ref, u, ud, udd, out, acc):
     """Advance every cell's particles one DEM step of ``prm[P_DT]`` seconds.
 
@@ -1075,7 +1084,7 @@ def _cell_escape(c, bed, worst):
     return worst
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _shake_cell(c, bed, geom, prm, p_ref, axis, amp, omega, t0, nsteps, every, cell_acc,
                 cell_hist, check_escape, cell_worst, u, ud, udd):
     """All ``nsteps`` steps of cell c under the prescribed motion (cells are independent)."""
