@@ -68,6 +68,17 @@ class StepRefused(InputError):
     """A communication step refused: the message names the input and why."""
 
 
+
+def compiled(kernel, args):
+    """The machine code of the numba ``kernel`` for arguments of the types of ``args``
+    (compiled, or loaded from the cache, on the first use), to be called with arguments of
+    those types only. Calling it skips numba's dispatch, which types every argument on every
+    call: 17 us per communication step for :func:`~mgsp_core.coupled.kernels.comm_step`, most
+    of it the ``bed`` namedtuple's 26 arrays (docs/studies/speed-levers.md, twenty-eighth
+    session). The simulator's arguments keep their types: they are its own arrays, updated in
+    place, and ``h`` a float."""
+    return kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))
+
 class CoupledSimulator:
     """One MGSP with its particle beds, advanced by communication steps.
 
@@ -120,6 +131,7 @@ class CoupledSimulator:
         self._v_top = np.zeros(6)
         self.out = np.zeros(24)  # outputs at the current time (see mgsp_core.coupled.kernels.outputs)
         self.threads = None  # ThreadChoice of a bed stepped in parallel
+        self._comm_step = None  # ck.comm_step's machine code for this simulator's arguments
         if self.bed is not None:
             self._dt_dem = self.bed.dt  # the DEM's own choice, or design.particles.time_step_s
             self._v_limit = resolved_speed(self.bed.time_step)
@@ -218,10 +230,12 @@ class CoupledSimulator:
         if self.threads is not None:
             self.threads.before_step()
             start = time.perf_counter()
-        ck.comm_step(h, n_sub, disc, disc_half, self._model, inp, self.base, self.clock,
-                     self.q, self.qd, self.wrench, self.q_eq, self.wrench_eq, self.ledger,
-                     bed, geom, prm, self.rm.ref_m, self.dem_acc,
-                     self._work, self.out)
+        args = (float(h), n_sub, disc, disc_half, self._model, inp, self.base, self.clock,
+                self.q, self.qd, self.wrench, self.q_eq, self.wrench_eq, self.ledger,
+                bed, geom, prm, self.rm.ref_m, self.dem_acc, self._work, self.out)
+        if self._comm_step is None:
+            self._comm_step = compiled(ck.comm_step, args)
+        self._comm_step(*args)
         if self.threads is not None:
             self.threads.after_step(time.perf_counter() - start)
         if self.bed is not None:
