@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from conftest import shake
 
+from mgsp_core.coupled import kernels as ck
 from mgsp_core.coupled.simulator import CoupledSimulator, StepRefused
 from mgsp_core.structure.geometry import suspended_body
 
@@ -68,6 +69,23 @@ def test_state_restore_bitwise_with_particles(fresh):
     fresh.set_state(saved)
     y2 = shake(fresh, 50)
     assert np.array_equal(y1, y2)
+
+
+def test_compiled_step_is_numbas_dispatched_call(fresh):
+    """The step through comm_step's compiled entry point (``simulator.compiled``) is numba's
+    dispatched call, bit for bit, on a bed shaken above lift-off (1.1 g)."""
+    entry = fresh._comm_step
+    assert entry is not None and entry is not ck.comm_step
+    saved, d0 = fresh.get_state(), fresh.particle_dissipation()
+    y1 = shake(fresh, 60, amp=3e-4)
+    assert fresh.particle_dissipation() > d0  # the particles took part
+    fresh.set_state(saved)
+    fresh._comm_step = ck.comm_step
+    try:
+        y2 = shake(fresh, 60, amp=3e-4)
+    finally:
+        fresh._comm_step = entry
+    np.testing.assert_array_equal(y1, y2)
 
 
 def test_too_fast_base_motion_refused_without_change(fresh):

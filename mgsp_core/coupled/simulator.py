@@ -68,16 +68,15 @@ class StepRefused(InputError):
     """A communication step refused: the message names the input and why."""
 
 
-
 def compiled(kernel, args):
     """The machine code of the numba ``kernel`` for arguments of the types of ``args``
     (compiled, or loaded from the cache, on the first use), to be called with arguments of
     those types only. Calling it skips numba's dispatch, which types every argument on every
-    call: 17 us per communication step for :func:`~mgsp_core.coupled.kernels.comm_step`, most
-    of it the ``bed`` namedtuple's 26 arrays (docs/studies/speed-levers.md, twenty-eighth
-    session). The simulator's arguments keep their types: they are its own arrays, updated in
-    place, and ``h`` a float."""
+    call: about 17 us per communication step for :func:`~mgsp_core.coupled.kernels.comm_step`
+    with particles (docs/studies/speed-levers.md, twenty-eighth session). The simulator's
+    arguments keep their types: they are its own arrays, updated in place, and ``h`` a float."""
     return kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))
+
 
 class CoupledSimulator:
     """One MGSP with its particle beds, advanced by communication steps.
