@@ -484,17 +484,22 @@ _CASE_KEYS = ("input", "fill", "grid_names", "grid_values")
 
 
 def save_case(path: Path, case: Case, result: dict) -> None:
-    """Write a case atomically (temporary file in the same directory, then rename)."""
+    """Write a case atomically (temporary file in the same directory, then rename; removed if
+    the write fails or is interrupted)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, input=case.input, fill=case.fill,
-                 grid_names=np.array([k for k, _ in case.grid], dtype=str),
-                 grid_values=np.array([str(v) for _, v in case.grid], dtype=str),
-                 **{k: np.asarray(v) for k, v in result.items()})
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, input=case.input, fill=case.fill,
+                     grid_names=np.array([k for k, _ in case.grid], dtype=str),
+                     grid_values=np.array([str(v) for _, v in case.grid], dtype=str),
+                     **{k: np.asarray(v) for k, v in result.items()})
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # a full disk, Ctrl-C, SIGTERM: no partial file left
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def load_case(path: Path) -> dict:
@@ -620,9 +625,30 @@ def _join_runs(out_dir: Path, settings: SweepSettings, case: Case, runs: dict) -
     return result
 
 
-def _post(reports, *report) -> None:
-    """Put a worker's progress report on the sweep's queue (top level, so it pickles)."""
-    reports.put(report)
+#: a local worker's queue of progress reports to the sweep (set by _worker_init)
+_REPORTS = None
+
+
+def _worker_init(reports) -> None:
+    """Start of a local worker: keep the sweep's progress queue, and end the worker when the
+    sweep's process has gone (killed outright, it cannot end its workers itself)."""
+    import multiprocessing as mp
+    import threading
+
+    global _REPORTS
+    _REPORTS = reports
+    threading.Thread(target=_exit_with, args=(mp.parent_process(),), daemon=True).start()
+
+
+def _exit_with(parent) -> None:
+    """Wait for `parent` (a multiprocessing parent process) to end, then end this process."""
+    parent.join()
+    os._exit(1)
+
+
+def _post(*report) -> None:
+    """Put a local worker's progress report on the sweep's queue (top level, so it pickles)."""
+    _REPORTS.put(report)
 
 
 class _CaseProgress:
@@ -648,31 +674,44 @@ class _CaseProgress:
 
 
 def _run_local(todo, settings, cache_dir, fmu, done, running):
+    """The units on local worker processes (spawned: a clean interpreter each, the FMU owns its
+    GIL use), their progress drained every 0.5 s. If this process stops (an error, Ctrl-C, or
+    SIGTERM through :func:`harness.cli.main`), the workers are terminated before the exception
+    goes on, so no case runs on unwatched; if it is killed outright, each worker ends itself
+    (:func:`_worker_init`)."""
     import multiprocessing as mp
     import queue
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    ctx = mp.get_context("spawn")  # a clean interpreter per worker (the FMU owns its GIL use)
-    with ctx.Manager() as manager, ProcessPoolExecutor(max_workers=min(settings.jobs, len(todo)),
-                                                       mp_context=ctx) as pool:
-        reports = manager.Queue()
-        post = functools.partial(_post, reports)
-        threads = _threads_per_worker(min(settings.jobs, len(todo)))
-        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, post, threads) for c in todo}
-        try:
-            while pending:
-                finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                while True:
-                    try:
-                        running.report(*reports.get_nowait())
-                    except queue.Empty:
-                        break
-                for fut in finished:
-                    done(*fut.result())
-        except BaseException:
-            for fut in pending:
-                fut.cancel()
-            raise
+    ctx = mp.get_context("spawn")
+    reports = ctx.Queue()
+    workers = min(settings.jobs, len(todo))
+    threads = _threads_per_worker(workers)
+    before = set(mp.active_children())
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(reports,))
+    try:
+        pending = {pool.submit(_run_case_job, c, settings, cache_dir, fmu, _post, threads) for c in todo}
+        while pending:
+            finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            while True:
+                try:
+                    running.report(*reports.get_nowait())
+                except queue.Empty:
+                    break
+            for fut in finished:
+                done(*fut.result())
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        started = set(mp.active_children()) - before  # the pool's workers
+        for p in started:
+            p.terminate()
+        for p in started:
+            p.join()
+        raise
+    finally:
+        pool.shutdown()
+        reports.close()
 
 
 def _run_dask(todo, settings, cache_dir, fmu, scheduler, done):

@@ -4,6 +4,11 @@ python-control, interrupt-and-resume, local processes and a dask LocalCluster.""
 import csv
 import dataclasses
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import control
 import numpy as np
@@ -270,6 +275,71 @@ def test_interrupted_and_resumed_sweep_equals_uninterrupted(tmp_path, cache, tin
     again = []
     run_sweep(TINY, tmp_path, cache_dir=cache, progress=False, on_case_done=lambda c, r: again.append(c))
     assert again == [], "a finished sweep computes nothing"
+
+
+def _state(pid: int) -> str:
+    """A process's state letter from Linux's /proc ('' once it is gone)."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return ""
+    return text[text.rindex(")") + 2:].split()[0]
+
+
+def _spawned_workers(pid: int) -> list:
+    """Pids of the live multiprocessing workers spawned by process `pid` (Linux /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except OSError:
+            continue
+        state, ppid = text[text.rindex(")") + 2:].split()[:2]
+        if int(ppid) == pid and state != "Z" and b"spawn_main" in cmdline:
+            found.append(int(stat.parent.name))
+    return found
+
+
+@pytest.mark.fmu
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="reads the process table from /proc")
+@pytest.mark.parametrize("sig,status", [(signal.SIGTERM, 143), (signal.SIGKILL, -signal.SIGKILL)],
+                         ids=["SIGTERM", "SIGKILL"])
+def test_stopped_sweep_leaves_no_worker_running(tmp_path, cache, sig, status):
+    """A sweep on two local workers stopped by SIGTERM terminates them and exits with 143; one
+    killed outright leaves workers that end themselves. Either way its cores come back at once,
+    though each case would run for minutes."""
+    from harness.master import ensure_fmu
+
+    ensure_fmu(cache)
+    cmd = [sys.executable, "-m", "harness.cli", "sweep", "--fills", "0.25", "--inputs", "z,x",
+           "--duration", "120", "--output-interval", "1e-3", "--set", "representative_cells=1",
+           "--jobs", "2", "--no-progress", "--out", str(tmp_path / "out"), "--cache", str(cache)]
+    sweep = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    workers = []
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers := _spawned_workers(sweep.pid)) < 2:
+            assert sweep.poll() is None, sweep.stderr.read()
+            assert time.monotonic() < deadline, "the sweep did not start its two workers"
+            time.sleep(0.2)
+        time.sleep(5.0)  # the workers set up their FMUs and start their cases
+        workers = _spawned_workers(sweep.pid)  # the workers now run their cases
+        sweep.send_signal(sig)
+        deadline = time.monotonic() + 20
+        while left := [w for w in workers if _state(w) not in ("", "Z")]:
+            assert time.monotonic() < deadline, f"worker processes {left} still run"
+            time.sleep(0.2)
+        assert sweep.wait(timeout=10) == status
+        assert not list((tmp_path / "out").glob("cases/*")), "no case finished, none half-written"
+    finally:
+        for w in workers:
+            try:
+                os.kill(w, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        sweep.kill()
+        sweep.wait()
 
 
 @pytest.mark.fmu
