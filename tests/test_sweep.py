@@ -277,27 +277,27 @@ def test_interrupted_and_resumed_sweep_equals_uninterrupted(tmp_path, cache, tin
     assert again == [], "a finished sweep computes nothing"
 
 
-def _state(pid: int) -> str:
-    """A process's state letter from Linux's /proc ('' once it is gone)."""
+def _stat(pid) -> list:
+    """The fields of a process's /proc stat after its name (state first, then the parent's
+    pid), or [] once it is gone (Linux)."""
     try:
         text = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
-        return ""
-    return text[text.rindex(")") + 2:].split()[0]
+        return []
+    return text[text.rindex(")") + 2:].split()
 
 
 def _spawned_workers(pid: int) -> list:
     """Pids of the live multiprocessing workers spawned by process `pid` (Linux /proc)."""
     found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
+    for entry in Path("/proc").glob("[0-9]*"):
+        fields = _stat(entry.name)
         try:
-            text = stat.read_text()
-            cmdline = (stat.parent / "cmdline").read_bytes()
+            spawned = b"spawn_main" in (entry / "cmdline").read_bytes()
         except OSError:
             continue
-        state, ppid = text[text.rindex(")") + 2:].split()[:2]
-        if int(ppid) == pid and state != "Z" and b"spawn_main" in cmdline:
-            found.append(int(stat.parent.name))
+        if fields[:1] != ["Z"] and fields[1:2] == [str(pid)] and spawned:
+            found.append(int(entry.name))
     return found
 
 
@@ -327,7 +327,7 @@ def test_stopped_sweep_leaves_no_worker_running(tmp_path, cache, sig, status):
         workers = _spawned_workers(sweep.pid)  # the workers now run their cases
         sweep.send_signal(sig)
         deadline = time.monotonic() + 20
-        while left := [w for w in workers if _state(w) not in ("", "Z")]:
+        while left := [w for w in workers if _stat(w)[:1] not in ([], ["Z"])]:
             assert time.monotonic() < deadline, f"worker processes {left} still run"
             time.sleep(0.2)
         assert sweep.wait(timeout=10) == status
